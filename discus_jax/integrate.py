@@ -1,0 +1,308 @@
+"""Fixed-step RK4 integration of one throw, ground contact and the flight outputs.
+
+* Classical RK4 for the paper-faithful ``body`` formulation, with the derivative
+  at the step's end reused as the next step's first stage (4 right-hand-side
+  evaluations per step).
+* For the spin-phase-free ``inertial`` formulation, integrating-factor (Lawson)
+  RK4: within a step the wobble rotation of the symmetry axis about the step's
+  initial angular momentum H0, ``n(τ) = exp(τ [H0/I_L ×]) m(τ)``, is taken
+  exactly and classical RK4 integrates the slowly varying ``m``, velocity,
+  position and H. Torque-free coning is then exact at any step.
+* Ground contact (Z_E = 0, Z_E down) is located inside the step that crosses it
+  by cubic Hermite interpolation of (X_E, Y_E, Z_E) between the two ends of the
+  step, using the states and their derivatives: its error is O(h^4), the same
+  order as RK4, so the landing point is not the last sample.
+* Outputs (:class:`Flight`): landing point, distance F1 (eq 17), lateral offset,
+  flight time, the sector constraint g1 (eqs 19-20), maximum height and release
+  AoA. A throw that has not landed by ``t_max`` has ``landed = False`` and NaN
+  distance: it is never reported as a distance.
+
+Two loop drivers share the same step: ``"scan"`` (a fixed number of steps with
+``lax.cond`` skipping the rest once landed; reverse-mode differentiable, so
+``jax.grad`` works, and able to record the trajectory) and ``"while"``
+(``lax.while_loop`` stopping at landing; forward-mode differentiable; the fast
+choice for vmapped batches, which stop when the last throw of the batch lands).
+
+:func:`simulate` is a pure single-trajectory function of the design vector in
+Table 1 units; jit, vmap, grad and sharding are applied by the caller.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+
+from . import aero as _aero
+from .dynamics import RHS, flight_params, initial_state
+from .rotations import axis_angle_matrix
+from .variables import Conditions, to_si
+
+__all__ = ["Flight", "Trajectory", "simulate", "DEFAULT_DT", "DEFAULT_T_MAX", "hermite_ground_contact"]
+
+#: Default step per formulation [s]; each meets |distance error| <= 1 cm against the
+#: adaptive diffrax reference over 200 random GA-range releases (README, tests).
+DEFAULT_DT = {"body": 0.002, "inertial": 0.01}
+DEFAULT_T_MAX = 12.0
+
+
+class Trajectory(NamedTuple):
+    """Sampled trajectory (scan driver with ``record=True``).
+
+    Attributes:
+        t: ``float[N+1]`` sample times [s].
+        y: ``float[N+1, S]`` states (see :mod:`discus_jax.dynamics` for the layout).
+        valid: ``bool[N+1]`` samples before ground contact (the rest repeat the last state).
+    """
+
+    t: jax.Array
+    y: jax.Array
+    valid: jax.Array
+
+
+class Flight(NamedTuple):
+    """Outputs of one throw (SI units; degrees for angles).
+
+    Attributes:
+        distance: F1 magnitude ``sqrt(X² + Y²)`` at landing (eq 17) [m]; NaN if not landed.
+        x, y: landing point X_E, Y_E [m] (Y is the lateral offset from the sector axis).
+        flight_time: time of ground contact [s] (t_max when not landed).
+        landed: ground reached before t_max.
+        in_sector: landed and g1 > 0 (eq 19).
+        g1: ``tan(sector/2) X - |Y|`` (eqs 19-20) [m].
+        max_height: highest point above ground, ``-min Z_E`` [m].
+        release_aoa_deg: angle of attack at release [deg].
+        trajectory: :class:`Trajectory` or None.
+    """
+
+    distance: jax.Array
+    x: jax.Array
+    y: jax.Array
+    flight_time: jax.Array
+    landed: jax.Array
+    in_sector: jax.Array
+    g1: jax.Array
+    max_height: jax.Array
+    release_aoa_deg: jax.Array
+    trajectory: Trajectory | None = None
+
+
+class _Carry(NamedTuple):
+    step: jax.Array
+    y: jax.Array
+    dy: jax.Array
+    separated: jax.Array
+    zmin: jax.Array
+    landed: jax.Array
+    t_land: jax.Array
+    x_land: jax.Array
+    y_land: jax.Array
+
+
+def hermite_ground_contact(p0, dp0, p1, dp1, h, iters: int = 8):
+    """Root of Z(s) = 0 on the cubic Hermite interpolant of one step.
+
+    Args:
+        p0, p1: ``float[3]`` positions at the step's ends (Z0 < 0 <= Z1).
+        dp0, dp1: ``float[3]`` their time derivatives.
+        h: step [s].
+
+    Returns:
+        ``(s, point float[3])`` with s in [0, 1] the fraction of the step.
+    """
+    z0, z1 = p0[2], p1[2]
+    m0, m1 = h * dp0[2], h * dp1[2]
+    dz = z1 - z0
+    s = jnp.clip(-z0 / jnp.where(dz != 0, dz, 1.0), 0.0, 1.0)
+
+    def basis(s):
+        s2, s3 = s * s, s * s * s
+        return 2 * s3 - 3 * s2 + 1, s3 - 2 * s2 + s, -2 * s3 + 3 * s2, s3 - s2
+
+    def newton(s, _):
+        b00, b10, b01, b11 = basis(s)
+        z = b00 * z0 + b10 * m0 + b01 * z1 + b11 * m1
+        s2 = s * s
+        dzds = (6 * s2 - 6 * s) * z0 + (3 * s2 - 4 * s + 1) * m0 + (-6 * s2 + 6 * s) * z1 + (3 * s2 - 2 * s) * m1
+        dzds = jnp.where(jnp.abs(dzds) > 1e-12, dzds, 1e-12)
+        return jnp.clip(s - z / dzds, 0.0, 1.0), None
+
+    s, _ = jax.lax.scan(newton, s, None, length=iters)
+    b00, b10, b01, b11 = basis(s)
+    point = b00 * p0 + b10 * h * dp0 + b01 * p1 + b11 * h * dp1
+    return s, point
+
+
+def _rk4(f, y, k1, h):
+    """One classical RK4 step of dy/dt = f(y), given k1 = f(y)."""
+    k2 = f(y + 0.5 * h * k1)
+    k3 = f(y + 0.5 * h * k2)
+    k4 = f(y + h * k3)
+    return y + (h / 6) * (k1 + 2 * k2 + 2 * k3 + k4)
+
+
+def _lawson_rk4(f, y, k1, h, i_l):
+    """One integrating-factor RK4 step of the ``inertial`` formulation.
+
+    ``f(y, h0)`` returns dy/dt with the n-part reduced to the slow remainder
+    ``((H - h0) × n)/I_L`` (see :func:`discus_jax.dynamics.inertial_rhs`). With
+    ``E(τ) = exp(τ [h0/I_L ×])`` and ``n = E(τ) m``, classical RK4 is applied to
+    ``(pos, vel, H, m)``, whose derivative is ``(dpos, dvel, dH, E(τ)^T slow)``.
+    """
+    h0 = y[6:9]
+    omega = h0 / i_l
+    e_half = axis_angle_matrix(omega, 0.5 * h)
+    e_full = axis_angle_matrix(omega, h)
+
+    def g(ym, e):
+        dy = f(ym.at[9:12].set(e @ ym[9:12]), h0)
+        return dy.at[9:12].set(e.T @ dy[9:12])
+
+    k1 = k1.at[9:12].set(0.0)  # (H - H0) = 0 at the start of the step
+    k2 = g(y + 0.5 * h * k1, e_half)
+    k3 = g(y + 0.5 * h * k2, e_half)
+    k4 = g(y + h * k3, e_full)
+    ym = y + (h / 6) * (k1 + 2 * k2 + 2 * k3 + k4)
+    return ym.at[9:12].set(e_full @ ym[9:12])
+
+
+def _check_static(formulation, loop, dt, t_max):
+    if formulation not in RHS:
+        raise ValueError(f"formulation = {formulation!r}: valid values are {', '.join(RHS)}")
+    if loop not in ("scan", "while"):
+        raise ValueError(f"loop = {loop!r}: valid values are 'scan', 'while'")
+    if not (isinstance(dt, (int, float)) and 0 < dt <= 0.1):
+        raise ValueError(f"dt = {dt!r} s: valid range is (0, 0.1] s")
+    if not (isinstance(t_max, (int, float)) and 0 < t_max <= 120):
+        raise ValueError(f"t_max = {t_max!r} s: valid range is (0, 120] s")
+
+
+@functools.lru_cache(maxsize=1)
+def _default_aero() -> _aero.AeroModel:
+    return _aero.default_model()
+
+
+def simulate(
+    x,
+    conditions: Conditions = Conditions(),
+    aero: _aero.AeroModel | None = None,
+    *,
+    dt: float | None = None,
+    t_max: float = DEFAULT_T_MAX,
+    formulation: str = "body",
+    loop: str = "scan",
+    record: bool = False,
+) -> Flight:
+    """Simulate one throw.
+
+    Args:
+        x: ``float[14]`` design vector in Table 1 units (deg, rev/s, kg m², kg, mm),
+            order :data:`discus_jax.variables.NAMES`. Its dtype sets the precision.
+        conditions: fixed conditions (release speed and point, air, wind, sector).
+        aero: aerodynamic model; default the shipped table with smooth interpolation.
+        dt: RK4 step [s] (static); default :data:`DEFAULT_DT` of the formulation.
+        t_max: give up after this flight time [s] (static).
+        formulation: ``"body"`` (paper, eqs 5-15) or ``"inertial"`` (spin-phase free).
+        loop: ``"scan"`` (reverse-differentiable, records) or ``"while"`` (early exit).
+        record: return the sampled :class:`Trajectory` (scan only).
+
+    Returns:
+        :class:`Flight`.
+    """
+    if aero is None:
+        aero = _default_aero()
+    if dt is None:
+        dt = DEFAULT_DT[formulation]
+    _check_static(formulation, loop, dt, t_max)
+    if record and loop != "scan":
+        raise ValueError("record=True needs loop='scan'")
+    x = jnp.asarray(x)
+    if not jnp.issubdtype(x.dtype, jnp.floating):
+        x = x.astype(jnp.result_type(float))
+    dtype = x.dtype
+    x_si = to_si(x)
+    params = flight_params(x_si, conditions, aero)
+    rhs = RHS[formulation]
+    hysteresis = aero.enabled and aero.hysteresis
+    h = jnp.asarray(dt, dtype)
+    n_steps = int(math.ceil(t_max / dt))
+
+    def f(y, sep):
+        return rhs(y, params, sep)
+
+    y0 = initial_state(x_si, conditions, formulation)
+    sep0 = jnp.asarray(False)
+    dy0, alpha0 = f(y0, sep0)
+
+    def update_flow(sep, alpha):
+        if not hysteresis:
+            return sep
+        a = jnp.abs(alpha)
+        return jnp.where(sep, a >= aero.reattach_deg, a > params.curve.stall_deg)
+
+    sep0 = update_flow(sep0, alpha0)
+    if hysteresis:
+        dy0, _ = f(y0, sep0)
+
+    def advance(c: _Carry) -> _Carry:
+        y, k1, sep = c.y, c.dy, c.separated
+        if formulation == "body":
+            y1 = _rk4(lambda yy: f(yy, sep)[0], y, k1, h)
+        else:
+            y1 = _lawson_rk4(lambda yy, h0: rhs(yy, params, sep, h0)[0], y, k1, h, params.i_l)
+        dy1, alpha1 = f(y1, sep)
+        sep1 = update_flow(sep, alpha1)
+        if hysteresis:
+            dy1, _ = f(y1, sep1)
+        hit = y1[2] >= 0
+        s, point = hermite_ground_contact(y[0:3], k1[0:3], y1[0:3], dy1[0:3], h)
+        t0 = c.step.astype(dtype) * h
+        return _Carry(
+            step=c.step + 1,
+            y=y1,
+            dy=dy1,
+            separated=sep1,
+            zmin=jnp.minimum(c.zmin, jnp.where(hit, 0.0, y1[2])),
+            landed=hit,
+            t_land=jnp.where(hit, t0 + s * h, t0 + h),
+            x_land=jnp.where(hit, point[0], y1[0]),
+            y_land=jnp.where(hit, point[1], y1[1]),
+        )
+
+    zero = jnp.zeros((), dtype)
+    c0 = _Carry(jnp.asarray(0, jnp.int32), y0, dy0, sep0, jnp.minimum(y0[2], 0.0), jnp.asarray(False), zero, y0[0], y0[1])
+
+    traj = None
+    if loop == "while":
+        c = jax.lax.while_loop(lambda c: (~c.landed) & (c.step < n_steps), advance, c0)
+    else:
+
+        def body(c, _):
+            c = jax.lax.cond(c.landed, lambda c: c, advance, c)
+            return c, ((c.y, ~c.landed) if record else None)
+
+        c, rec = jax.lax.scan(body, c0, None, length=n_steps)
+        if record:
+            ys = jnp.concatenate([y0[None], rec[0]], axis=0)
+            valid = jnp.concatenate([jnp.array([True]), rec[1]])
+            traj = Trajectory(t=jnp.arange(n_steps + 1, dtype=dtype) * h, y=ys, valid=valid)
+
+    half = jnp.tan(jnp.deg2rad(jnp.asarray(conditions.sector_deg, dtype)) / 2)
+    g1 = half * c.x_land - jnp.abs(c.y_land)  # eqs (19)-(20)
+    dist = jnp.sqrt(c.x_land**2 + c.y_land**2)  # eq (17), F1 = -dist
+    nan = jnp.asarray(jnp.nan, dtype)
+    return Flight(
+        distance=jnp.where(c.landed, dist, nan),
+        x=c.x_land,
+        y=c.y_land,
+        flight_time=c.t_land,
+        landed=c.landed,
+        in_sector=c.landed & (g1 > 0),
+        g1=g1,
+        max_height=-c.zmin,
+        release_aoa_deg=alpha0,
+        trajectory=traj,
+    )

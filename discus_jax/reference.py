@@ -1,0 +1,94 @@
+"""Independent accuracy reference: adaptive diffrax solve of the same equations.
+
+An 8th-order Dormand-Prince solver (``diffrax.Dopri8``) with a PID step-size
+controller at tight tolerances integrates the paper-faithful body-frame
+equations (eqs 5-15) of :mod:`discus_jax.dynamics`, and a ``diffrax.Event``
+with a Newton root finder stops it at ground contact (Z_E = 0). It shares the
+right-hand side with the RK4 simulator, not the integrator, the step control or
+the ground-contact search, so it checks those. Use float64
+(``jax.config.update("jax_enable_x64", True)``) for reference figures.
+"""
+
+from __future__ import annotations
+
+import diffrax
+import jax
+import jax.numpy as jnp
+import optimistix as optx
+
+from .dynamics import RHS, flight_params, initial_state
+from .integrate import DEFAULT_T_MAX, Flight, _default_aero
+from .variables import Conditions, to_si
+
+__all__ = ["reference_flight"]
+
+
+def reference_flight(
+    x,
+    conditions: Conditions = Conditions(),
+    aero=None,
+    *,
+    rtol: float = 1e-11,
+    atol: float = 1e-11,
+    t_max: float = DEFAULT_T_MAX,
+    formulation: str = "body",
+    max_steps: int = 200_000,
+) -> Flight:
+    """Adaptive reference of :func:`discus_jax.simulate` (no hysteresis).
+
+    Args:
+        x: ``float[14]`` design vector in Table 1 units.
+        rtol, atol: diffrax PID controller tolerances.
+
+    Returns:
+        :class:`~discus_jax.integrate.Flight` (max height and trajectory not computed: NaN/None).
+    """
+    if aero is None:
+        aero = _default_aero()
+    if aero.hysteresis:
+        raise ValueError("the diffrax reference has no hysteresis state; use an AeroModel without it")
+    x = jnp.asarray(x)
+    dtype = x.dtype
+    x_si = to_si(x)
+    params = flight_params(x_si, conditions, aero)
+    rhs = RHS[formulation]
+    y0 = initial_state(x_si, conditions, formulation)
+
+    term = diffrax.ODETerm(lambda t, y, args: rhs(y, params)[0])
+    event = diffrax.Event(
+        cond_fn=lambda t, y, args, **kw: y[2],
+        root_finder=optx.Newton(rtol=1e-13, atol=1e-13),
+        direction=True,
+    )
+    sol = diffrax.diffeqsolve(
+        term,
+        diffrax.Dopri8(),
+        t0=0.0,
+        t1=t_max,
+        dt0=1e-3,
+        y0=y0,
+        stepsize_controller=diffrax.PIDController(rtol=rtol, atol=atol),
+        event=event,
+        saveat=diffrax.SaveAt(t1=True),
+        max_steps=max_steps,
+    )
+    y1 = sol.ys[-1]
+    t1 = sol.ts[-1]
+    landed = sol.result == diffrax.RESULTS.event_occurred
+    xl, yl = y1[0], y1[1]
+    half = jnp.tan(jnp.deg2rad(jnp.asarray(conditions.sector_deg, dtype)) / 2)
+    g1 = half * xl - jnp.abs(yl)
+    _, alpha0 = rhs(y0, params)
+    nan = jnp.asarray(jnp.nan, dtype)
+    return Flight(
+        distance=jnp.where(landed, jnp.sqrt(xl**2 + yl**2), nan),
+        x=xl,
+        y=yl,
+        flight_time=t1,
+        landed=landed,
+        in_sector=landed & (g1 > 0),
+        g1=g1,
+        max_height=nan,
+        release_aoa_deg=alpha0,
+        trajectory=None,
+    )

@@ -75,7 +75,7 @@ def add_integrator_flags(p: argparse.ArgumentParser, default_formulation="body")
     g = p.add_argument_group("integrator")
     g.add_argument("--formulation", choices=("body", "inertial"), default=default_formulation,
                    help=f"body: the paper's body-frame eqs 5-15; inertial: spin-phase-free, larger steps (default {default_formulation})")
-    g.add_argument("--dt", type=_finite, default=None, help="RK4 step [s] (default per formulation: body 0.002, inertial 0.003)")
+    g.add_argument("--dt", type=_finite, default=None, help="RK4 step [s] (default per formulation: body 0.002, inertial 0.005)")
     g.add_argument("--t-max", type=_finite, default=DEFAULT_T_MAX, help=f"maximum flight time [s] (default {DEFAULT_T_MAX:g})")
 
 
@@ -291,11 +291,16 @@ def _register_optional():
 
 
 def main(argv=None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
     _register_optional()
     parser = build_parser()
     args = parser.parse_args(argv)
+    args.argv = argv
     import jax
 
+    from .batch import use_cpu_devices
+
+    use_cpu_devices()  # one XLA CPU device per core (no-op once JAX is initialized)
     jax.config.update("jax_enable_x64", True)
     try:
         return int(args.func(args) or 0)

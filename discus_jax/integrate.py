@@ -45,7 +45,7 @@ __all__ = ["Flight", "Trajectory", "simulate", "DEFAULT_DT", "DEFAULT_T_MAX", "h
 
 #: Default step per formulation [s]; each meets |distance error| <= 1 cm against the
 #: adaptive diffrax reference over 200 random GA-range releases (README, tests).
-DEFAULT_DT = {"body": 0.002, "inertial": 0.01}
+DEFAULT_DT = {"body": 0.002, "inertial": 0.005}
 DEFAULT_T_MAX = 12.0
 
 

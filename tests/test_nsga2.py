@@ -366,26 +366,89 @@ def test_ask_tell_loop_matches_run(quad_run):
 
 
 def test_constraints_bounds_and_failed_evaluations():
-    """Constraint x0 >= 0.5 (min f1 on the feasible set is 0.25 at (0.5, 0, 0));
-    a degenerate bound (x1 fixed to 0.3); NaN objectives for x2 > 1.5 are tolerated."""
+    """Constraint x0 >= 0.5, a degenerate bound (x1 fixed to 0.3) and NaN objectives for
+    x2 > 1.5 (failed evaluations). Min f1 on the feasible set: x = (0.5, 0.3, 0), f1 = 0.34.
+    Driven from Python with the jitted ask/tell (reuses their compilation for pop 100)."""
     low = jnp.array([-2.0, 0.3, -2.0])
     high = jnp.array([2.0, 0.3, 2.0])
 
+    @jax.jit
     def evaluate(X):
         F, cv = _quad_constrained(X)
         return jnp.where(X[:, 2:3] > 1.5, jnp.nan, F), cv
 
-    cfg = nsga2.NSGA2Config(pop_size=40)
+    cfg = _QUAD_CFG
     X0 = nsga2.init(jax.random.key(1), low, high, cfg)
-    assert (np.asarray(_quad_constrained(X0)[1]) > 0).mean() > 0.3  # constraint is active
-    state, hv = nsga2.run(jax.random.key(1), evaluate, low, high, cfg, 60, jnp.array([5.0, 5.0]))
+    F0, cv0 = map(np.asarray, evaluate(X0))
+    assert (cv0 > 0).mean() > 0.3 and np.isnan(F0).any()  # constraint active, failures present
+    state = nsga2.initial_state(jax.random.key(2), X0, *evaluate(X0))
+    assert np.isfinite(np.asarray(state.F)).all()  # sanitized
+    for _ in range(60):
+        X, _ = nsga2.ask(state, low, high, cfg)
+        state = nsga2.tell(state, X, *evaluate(X), cfg)
     X, F, cv = map(np.asarray, (state.X, state.F, state.cv))
-    assert np.isfinite(F).all() and np.isfinite(np.asarray(hv)).all()
+    assert np.isfinite(F).all()
     assert (cv == 0).all() and (X[:, 0] >= 0.5).all()
     np.testing.assert_array_equal(X[:, 1], np.float32(0.3))
     assert (X[:, 2] <= 1.5).all()
-    # best f1 on the feasible set: x = (0.5, 0.3, 0) -> 0.25 + 0.09
     assert F[:, 0].min() == pytest.approx(0.34, abs=5e-3)
+
+
+def test_binary_tournament():
+    tour = jax.jit(nsga2.binary_tournament, static_argnums=3)
+    key = jax.random.key(0)
+    # two individuals: every tournament is (0, 1) or (1, 0)
+    w = np.asarray(tour(key, jnp.array([1, 0]), jnp.array([9.0, 0.0]), 64))
+    assert (w == 1).all()  # lower rank wins regardless of crowding
+    w = np.asarray(tour(key, jnp.array([0, 0]), jnp.array([1.0, jnp.inf]), 64))
+    assert (w == 1).all()  # same rank: larger crowding wins
+    w = np.asarray(tour(key, jnp.array([0, 0]), jnp.array([2.0, 2.0]), 64))
+    assert 10 < (w == 1).sum() < 54  # full tie: fair coin
+    # every individual enters tournaments (permutation-based pairing)
+    w = np.asarray(tour(key, jnp.array([0, 1]), jnp.array([0.0, 0.0]), 64))
+    assert (w == 0).all()
+
+
+def _ks(a, b):
+    """Two-sample Kolmogorov-Smirnov statistic."""
+    a, b = np.sort(a), np.sort(b)
+    grid = np.concatenate([a, b])
+    return np.max(np.abs(np.searchsorted(a, grid, "right") / len(a) - np.searchsorted(b, grid, "right") / len(b)))
+
+
+def test_sbx_and_pm_distributions_match_pymoo():
+    from pymoo.operators.crossover.sbx import cross_sbx
+    from pymoo.operators.mutation.pm import mut_pm
+
+    n = 20000
+    xl, xu = np.array([0.0, -1.0, 2.0]), np.array([1.0, 3.0, 2.0])  # last variable fixed
+    P1 = np.tile([0.3, 2.5, 2.0], (n, 1))
+    P2 = np.tile([0.6, -0.5, 2.0], (n, 1))
+    rng = np.random.default_rng(0)
+    Q = cross_sbx(np.stack([P1, P2]), xl, xu, np.full((n, 1), 15.0), np.full((n, 1), 1.0),
+                  np.full((n, 1), 0.5), random_state=rng)
+    f32 = lambda a: jnp.asarray(a, jnp.float32)
+    sbx = jax.jit(nsga2.sbx_crossover)
+    c1, c2 = map(np.asarray, sbx(jax.random.key(0), f32(P1), f32(P2), f32(xl), f32(xu), 15.0, 1.0, 1.0))
+    for ours, theirs in ((c1, Q[0]), (c2, Q[1])):
+        for j in range(2):
+            assert _ks(ours[:, j], theirs[:, j]) < 0.025
+        assert (ours >= np.float32(xl)).all() and (ours <= np.float32(xu)).all()
+        np.testing.assert_array_equal(ours[:, 2], 2.0)
+    np.testing.assert_allclose(c1[:, :2] + c2[:, :2], P1[:, :2] + P2[:, :2], atol=1e-5)  # mean-preserving
+    # crossover_prob and per-variable probability
+    d1, _ = map(np.asarray, sbx(jax.random.key(1), f32(P1), f32(P2), f32(xl), f32(xu), 15.0, 0.9, 0.5))
+    assert abs((d1[:, 0] != np.float32(0.3)).mean() - 0.45) < 0.02
+
+    Xm = np.tile([0.05, 2.9, 2.0], (n, 1))
+    Y = mut_pm(Xm, xl, xu, np.full(n, 20.0), np.full(n, 1.0), at_least_once=False, random_state=rng)
+    pm = jax.jit(nsga2.polynomial_mutation)
+    Z = np.asarray(pm(jax.random.key(2), f32(Xm), f32(xl), f32(xu), 20.0, 1.0))
+    for j in range(2):
+        assert _ks(Z[:, j], Y[:, j]) < 0.025
+    np.testing.assert_array_equal(Z[:, 2], 2.0)
+    Z = np.asarray(pm(jax.random.key(3), f32(Xm), f32(xl), f32(xu), 20.0, 0.1))
+    assert abs((Z[:, 0] != np.float32(0.05)).mean() - 0.1) < 0.01
 
 
 def test_config_is_static_and_validated():

@@ -43,6 +43,7 @@ or driven from Python (e.g. to checkpoint the `NSGA2State` pytree between genera
 `ask` and `tell` are jitted with `config` static):
 
 ```python
+k0, k1 = jax.random.split(key)  # the split `run` does
 X0 = init(k0, low, high, cfg); state = initial_state(k1, X0, *evaluate(X0))
 for g in range(n):
     X, _ = ask(state, low, high, cfg)
@@ -50,18 +51,27 @@ for g in range(n):
 ```
 
 `tell` advances `state.key` to the very `key_next` that `ask` returns, so the two usages
-produce identical results for the same key. Everything is deterministic given the key.
+follow the same random stream and give identical populations (bit-for-bit on XLA:CPU;
+another backend could round the fused and unfused programs differently). Everything is
+deterministic given the key.
 
-Known differences from pymoo's `NSGA2`: ties (tournament crowding ties aside) are broken
-by index rather than at random; duplicates are not eliminated; infeasible points are
-compared by rank (= violation level) then crowding rather than by violation then coin.
+Known differences from pymoo 0.6's `NSGA2`:
+
+- the tournament compares constrained ranks (pymoo's default compares Pareto
+  domination, `comp_by_dom_and_crowding`); a full tie is decided by a coin as in pymoo;
+- survival ties in crowding distance are broken by index instead of at random;
+- infeasible points with *equal* violation share a front and are then ordered by
+  crowding distance (pymoo orders infeasible survivors by violation only);
+- duplicates are not eliminated (pymoo's `eliminate_duplicates=True`);
+- `mutation_prob=None` means `1/n_var` (pymoo: `min(0.5, 1/n_var)`; differs for `n_var=1`);
+- non-finite objectives are tolerated (see `pareto.sanitize`).
 """
 
 from __future__ import annotations
 
 import dataclasses
 import functools
-from typing import Callable, NamedTuple
+from typing import Any, Callable, NamedTuple
 
 import jax
 import jax.numpy as jnp
@@ -141,6 +151,8 @@ class NSGA2State(NamedTuple):
     - `crowd`: `float[pop]` crowding distance within its front at the last survival.
     - `key`: PRNG key for the next `ask`.
     - `generation`: `int32` scalar, number of `tell` calls so far.
+    - `aux`: optional pytree of per-individual data (leading axis `pop`) that follows
+      its individual through survival (e.g. robustness statistics), or `None`.
     """
 
     X: jax.Array
@@ -150,6 +162,7 @@ class NSGA2State(NamedTuple):
     crowd: jax.Array
     key: jax.Array
     generation: jax.Array
+    aux: Any = None
 
 
 # ----------------------------------------------------------------------------- helpers
@@ -290,18 +303,19 @@ def init(key, low, high, config: NSGA2Config):
 
 
 @jax.jit
-def initial_state(key, X0, F0, cv0=None) -> NSGA2State:
+def initial_state(key, X0, F0, cv0=None, aux0=None) -> NSGA2State:
     """State for an evaluated initial population (ranks and crowding computed on it).
 
     **Arguments:** `key`: PRNG key for the run; `X0`: `float[pop, d]`;
-    `F0`: `float[pop, M]`; `cv0`: `float[pop]` or `None` (unconstrained).
+    `F0`: `float[pop, M]`; `cv0`: `float[pop]` or `None` (unconstrained);
+    `aux0`: optional per-individual pytree carried through survival.
     """
     n = X0.shape[0]
     F0, cv0 = pareto.sanitize(F0, _as_cv(cv0, n, jnp.asarray(F0).dtype))
     rank, crowd = pareto.rank_and_crowding(F0, cv0)
     return NSGA2State(
         X=jnp.asarray(X0), F=F0, cv=cv0, rank=rank, crowd=crowd,
-        key=key, generation=jnp.asarray(0, jnp.int32),
+        key=key, generation=jnp.asarray(0, jnp.int32), aux=aux0,
     )
 
 
@@ -333,11 +347,12 @@ def ask(state: NSGA2State, low, high, config: NSGA2Config):
 
 
 @functools.partial(jax.jit, static_argnames=("config",))
-def tell(state: NSGA2State, X_off, F_off, cv_off, config: NSGA2Config) -> NSGA2State:
+def tell(state: NSGA2State, X_off, F_off, cv_off, config: NSGA2Config, aux_off=None) -> NSGA2State:
     """(μ+λ) survival on parents ∪ offspring.
 
     **Arguments:** `state`; `X_off`: `float[λ, d]`; `F_off`: `float[λ, M]`;
-    `cv_off`: `float[λ]` or `None`; `config` (static).
+    `cv_off`: `float[λ]` or `None`; `config` (static); `aux_off`: the offspring's
+    per-individual pytree when the state carries `aux`.
 
     **Returns:** the next `NSGA2State` (`generation + 1`, key advanced).
     """
@@ -350,9 +365,12 @@ def tell(state: NSGA2State, X_off, F_off, cv_off, config: NSGA2Config) -> NSGA2S
     rank, crowd = pareto.rank_and_crowding(F, cv, n_stop=mu)
     idx = pareto.select_survivors(rank, crowd, mu)
     key_next, _ = _split_generation_key(state.key)
+    aux = None
+    if state.aux is not None:
+        aux = jax.tree_util.tree_map(lambda a, b: jnp.concatenate([a, b], axis=0)[idx], state.aux, aux_off)
     return NSGA2State(
         X=X[idx], F=F[idx], cv=cv[idx], rank=rank[idx], crowd=crowd[idx],
-        key=key_next, generation=state.generation + 1,
+        key=key_next, generation=state.generation + 1, aux=aux,
     )
 
 

@@ -209,7 +209,7 @@ def select_survivors(rank, crowd, mu: int):
     if mu > n:
         raise ValueError(f"mu={mu} > N={n}")
     idx = jnp.arange(n, dtype=jnp.int32)
-    _, _, order = lax.sort((jnp.asarray(rank, jnp.int32), crowd, idx), num_keys=3)
+    _, _, order = lax.sort((jnp.asarray(rank, jnp.int32), -crowd, idx), num_keys=3)
     return order[:mu]
 
 

@@ -1,0 +1,143 @@
+"""Batched, jit-compiled and device-sharded evaluation of many throws.
+
+:func:`discus_jax.simulate` is a single-trajectory function; this module applies
+batching, compilation and sharding from outside:
+
+* the batch axis is split over a 1-D ``jax.sharding.Mesh`` (axis ``"batch"``)
+  with ``jax.shard_map``: each device runs its own slice;
+* within a device, ``lax.map(..., batch_size=chunk)`` runs cache-sized vmapped
+  chunks one after another, each a ``while_loop`` that stops when the chunk's
+  last throw has landed.
+
+On a CPU host force several devices (:func:`use_cpu_devices`, i.e.
+``jax_num_cpu_devices``, or ``XLA_FLAGS=--xla_force_host_platform_device_count=N``,
+before JAX starts) so that each core runs its own loop. Across hosts, call
+:func:`init_distributed` (``jax.distributed.initialize``) first; the mesh then
+spans the global device list and the same code runs unchanged.
+"""
+
+from __future__ import annotations
+
+import os
+from typing import Callable
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+from jax.sharding import Mesh, PartitionSpec
+
+from . import aero as _aero
+from .integrate import DEFAULT_T_MAX, Flight, simulate
+from .variables import Conditions
+
+__all__ = [
+    "DEFAULT_CHUNK",
+    "batch_mesh",
+    "init_distributed",
+    "make_batch_simulator",
+    "sharded_simulate",
+    "use_cpu_devices",
+]
+
+#: Throws per vmapped chunk on one device (fits the CPU caches; larger on GPUs).
+DEFAULT_CHUNK = 256
+
+
+def use_cpu_devices(n: int | None = None) -> int:
+    """Ask XLA for ``n`` host CPU devices (default: one per core) before JAX initializes.
+
+    Returns the number of devices JAX then has (unchanged if the backend was already up).
+    """
+    n = int(n or os.cpu_count() or 1)
+    try:
+        jax.config.update("jax_num_cpu_devices", n)
+    except RuntimeError:
+        pass
+    return len(jax.devices())
+
+
+def init_distributed(**kwargs) -> None:
+    """Multi-host start: ``jax.distributed.initialize(**kwargs)`` (coordinator, process id...)."""
+    jax.distributed.initialize(**kwargs)
+
+
+def batch_mesh(devices=None) -> Mesh:
+    """A 1-D mesh with axis ``"batch"`` over ``devices`` (default: all global devices)."""
+    devs = np.asarray(jax.devices() if devices is None else devices)
+    return Mesh(devs.reshape(-1), ("batch",))
+
+
+def _strip(fl: Flight) -> Flight:
+    return fl._replace(trajectory=None)
+
+
+def sharded_simulate(
+    x,
+    conditions: Conditions,
+    aero: _aero.AeroModel,
+    *,
+    mesh: Mesh,
+    chunk: int = DEFAULT_CHUNK,
+    dt: float | None = None,
+    t_max: float = DEFAULT_T_MAX,
+    formulation: str = "inertial",
+) -> Flight:
+    """Traceable: simulate ``x: float[B, 14]`` (Table 1 units) sharded over ``mesh``.
+
+    Use inside ``jax.jit``. Pads B to a multiple of the device count with copies
+    of row 0 and trims the result. Returns :class:`Flight` with ``float[B]`` fields.
+    """
+    b = x.shape[0]
+    n_dev = mesh.devices.size
+    pad = (-b) % n_dev
+    if pad:
+        x = jnp.concatenate([x, jnp.broadcast_to(x[:1], (pad, x.shape[1]))], axis=0)
+
+    def one(xi):
+        return _strip(simulate(xi, conditions, aero, dt=dt, t_max=t_max, formulation=formulation, loop="while"))
+
+    def local(xl):
+        return jax.lax.map(one, xl, batch_size=min(chunk, xl.shape[0]))
+
+    out = jax.shard_map(
+        local, mesh=mesh, in_specs=PartitionSpec("batch"), out_specs=PartitionSpec("batch"), check_vma=False
+    )(x)
+    if pad:
+        out = jax.tree_util.tree_map(lambda a: a[:b], out)
+    return out
+
+
+def make_batch_simulator(
+    conditions: Conditions = Conditions(),
+    aero: _aero.AeroModel | None = None,
+    *,
+    dt: float | None = None,
+    t_max: float = DEFAULT_T_MAX,
+    formulation: str = "inertial",
+    dtype=jnp.float32,
+    devices=None,
+    chunk: int = DEFAULT_CHUNK,
+) -> Callable[[np.ndarray], Flight]:
+    """A jitted function ``X: float[B, 14] (Table 1 units) -> Flight`` of ``float[B]`` fields.
+
+    ``dtype`` (float32 default) sets the precision; ``devices`` the mesh (default all).
+    The returned callable has attributes ``n_devices`` and ``mesh``.
+    """
+    if aero is None:
+        from .integrate import _default_aero
+
+        aero = _default_aero()
+    mesh = batch_mesh(devices)
+
+    @jax.jit
+    def run(xb):
+        return sharded_simulate(
+            xb, conditions, aero, mesh=mesh, chunk=chunk, dt=dt, t_max=t_max, formulation=formulation
+        )
+
+    def call(x) -> Flight:
+        return run(jnp.asarray(np.asarray(x), dtype=dtype))
+
+    call.n_devices = mesh.devices.size
+    call.mesh = mesh
+    return call

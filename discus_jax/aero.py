@@ -367,13 +367,18 @@ def prepare(model: AeroModel, x_si) -> Curve:
 
 
 def _lookup_uniform(aoa_grid, values, a):
-    """Linear interpolation on a uniform grid by index arithmetic. ``a`` within the grid."""
+    """Linear interpolation on a uniform grid, as a sum of hat functions.
+
+    ``Σ_k max(0, 1 - |s - k|) values[k]`` with ``s = (a - a_0)/Δa``: the same
+    piecewise-linear interpolant as index arithmetic, but gather-free, so a
+    vmapped batch (each throw with its own blended curve) vectorizes.
+    """
     a0 = aoa_grid[0]
     da = aoa_grid[1] - aoa_grid[0]
-    s = (a - a0) / da
-    i = jnp.clip(jnp.floor(s), 0, aoa_grid.shape[0] - 2).astype(jnp.int32)
-    t = s - i
-    return values[i] * (1 - t) + values[i + 1] * t
+    s = jnp.clip((a - a0) / da, 0.0, aoa_grid.shape[0] - 1.0)
+    k = jnp.arange(aoa_grid.shape[0], dtype=values.dtype)
+    hat = jnp.maximum(0.0, 1.0 - jnp.abs(s - k))
+    return hat @ values
 
 
 def _lookup_search(aoa_grid, values, a):

@@ -94,12 +94,11 @@ class _Carry(NamedTuple):
     step: jax.Array
     y: jax.Array
     dy: jax.Array
+    y_prev: jax.Array  # state and derivative at the start of the last step, for the
+    dy_prev: jax.Array  # ground-contact interpolation done once after the loop
     separated: jax.Array
     zmin: jax.Array
     landed: jax.Array
-    t_land: jax.Array
-    x_land: jax.Array
-    y_land: jax.Array
 
 
 def hermite_ground_contact(p0, dp0, p1, dp1, h, iters: int = 8):
@@ -130,7 +129,8 @@ def hermite_ground_contact(p0, dp0, p1, dp1, h, iters: int = 8):
         dzds = jnp.where(jnp.abs(dzds) > 1e-12, dzds, 1e-12)
         return jnp.clip(s - z / dzds, 0.0, 1.0), None
 
-    s, _ = jax.lax.scan(newton, s, None, length=iters)
+    for _ in range(iters):  # unrolled: a few fused scalar operations
+        s, _ = newton(s, None)
     b00, b10, b01, b11 = basis(s)
     point = b00 * p0 + b10 * h * dp0 + b01 * p1 + b11 * h * dp1
     return s, point
@@ -195,6 +195,7 @@ def simulate(
     formulation: str = "body",
     loop: str = "scan",
     record: bool = False,
+    unroll: int = 1,
 ) -> Flight:
     """Simulate one throw.
 
@@ -208,6 +209,8 @@ def simulate(
         formulation: ``"body"`` (paper, eqs 5-15) or ``"inertial"`` (spin-phase free).
         loop: ``"scan"`` (reverse-differentiable, records) or ``"while"`` (early exit).
         record: return the sampled :class:`Trajectory` (scan only).
+        unroll: RK4 steps per ``while`` iteration (static; steps after landing are
+            masked), trading loop overhead against wasted work at the end.
 
     Returns:
         :class:`Flight`.
@@ -258,26 +261,32 @@ def simulate(
         if hysteresis:
             dy1, _ = f(y1, sep1)
         hit = y1[2] >= 0
-        s, point = hermite_ground_contact(y[0:3], k1[0:3], y1[0:3], dy1[0:3], h)
-        t0 = c.step.astype(dtype) * h
         return _Carry(
             step=c.step + 1,
             y=y1,
             dy=dy1,
+            y_prev=y,
+            dy_prev=k1,
             separated=sep1,
             zmin=jnp.minimum(c.zmin, jnp.where(hit, 0.0, y1[2])),
             landed=hit,
-            t_land=jnp.where(hit, t0 + s * h, t0 + h),
-            x_land=jnp.where(hit, point[0], y1[0]),
-            y_land=jnp.where(hit, point[1], y1[1]),
         )
 
-    zero = jnp.zeros((), dtype)
-    c0 = _Carry(jnp.asarray(0, jnp.int32), y0, dy0, sep0, jnp.minimum(y0[2], 0.0), jnp.asarray(False), zero, y0[0], y0[1])
+    c0 = _Carry(jnp.asarray(0, jnp.int32), y0, dy0, y0, dy0, sep0, jnp.minimum(y0[2], 0.0), jnp.asarray(False))
 
     traj = None
     if loop == "while":
-        c = jax.lax.while_loop(lambda c: (~c.landed) & (c.step < n_steps), advance, c0)
+        if unroll == 1:
+            body_fn = advance
+        else:
+
+            def body_fn(c):
+                for _ in range(unroll):  # several masked steps per loop iteration
+                    new = advance(c)
+                    c = jax.tree_util.tree_map(lambda a, b: jnp.where(c.landed, a, b), c, new)
+                return c
+
+        c = jax.lax.while_loop(lambda c: (~c.landed) & (c.step < n_steps), body_fn, c0)
     else:
 
         def body(c, _):
@@ -290,15 +299,21 @@ def simulate(
             valid = jnp.concatenate([jnp.array([True]), rec[1]])
             traj = Trajectory(t=jnp.arange(n_steps + 1, dtype=dtype) * h, y=ys, valid=valid)
 
+    # Ground contact inside the last step (cubic Hermite, O(h^4)).
+    s, point = hermite_ground_contact(c.y_prev[0:3], c.dy_prev[0:3], c.y[0:3], c.dy[0:3], h)
+    t_end = c.step.astype(dtype) * h
+    t_land = jnp.where(c.landed, t_end - (1.0 - s) * h, t_end)
+    x_land = jnp.where(c.landed, point[0], c.y[0])
+    y_land = jnp.where(c.landed, point[1], c.y[1])
     half = jnp.tan(jnp.deg2rad(jnp.asarray(conditions.sector_deg, dtype)) / 2)
-    g1 = half * c.x_land - jnp.abs(c.y_land)  # eqs (19)-(20)
-    dist = jnp.sqrt(c.x_land**2 + c.y_land**2)  # eq (17), F1 = -dist
+    g1 = half * x_land - jnp.abs(y_land)  # eqs (19)-(20)
+    dist = jnp.sqrt(x_land**2 + y_land**2)  # eq (17), F1 = -dist
     nan = jnp.asarray(jnp.nan, dtype)
     return Flight(
         distance=jnp.where(c.landed, dist, nan),
-        x=c.x_land,
-        y=c.y_land,
-        flight_time=c.t_land,
+        x=x_land,
+        y=y_land,
+        flight_time=t_land,
         landed=c.landed,
         in_sector=c.landed & (g1 > 0),
         g1=g1,

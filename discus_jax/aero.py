@@ -22,11 +22,15 @@ Interpolation across geometries
       C = (l_j C_i + l_i C_j) / (l_i + l_j)                         (16)
 
   It is piecewise smooth with jumps where the nearest pair changes, so its
-  gradients are not useful for optimisation.
+  gradients are not useful for optimisation. Off the table's geometries the
+  nearest pair can mix AoA neighbours, so CL and CM are not exactly zero at 0°
+  and 90° (and the odd extension jumps at 0°): a property of eq (16), kept for
+  fidelity; the ``smooth`` default has no such defect.
 * ``"smooth"`` (default): linear in AoA within each geometry, then inverse-
   distance weighting across geometries with weights ``1 / (d_g^2 + ε)`` on the
   normalized size distance d_g. It reproduces table points exactly (to ε) and
-  is differentiable everywhere. Because both steps are linear in the table
+  is continuous everywhere and smooth across geometries, piecewise linear (with
+  kinks at the table's AoA nodes) in AoA. Because both steps are linear in the table
   values, the blend is done once per trajectory (:func:`prepare`) into a single
   curve on the AoA grid, and each RK4 stage costs one 1-D lookup.
 
@@ -351,10 +355,8 @@ def prepare(model: AeroModel, x_si) -> Curve:
         if model.hysteresis:
             falling = jnp.einsum("g,gac->ac", wts, jnp.asarray(model.falling.coeffs, dtype))
         return Curve(aoa, rising, falling, None, None, stall)
-    # seo2014: per-case size distances (AoA part added per evaluation).
-    falling = None
-    if model.hysteresis:
-        falling = jnp.asarray(model.falling.case_coeffs, dtype)
+    # seo2014: per-case size distances (the AoA part is added per evaluation).
+    falling = jnp.asarray(model.falling.case_coeffs, dtype) if model.hysteresis else None
     zc = _normalized_sizes(tab.cases[:, :4], dtype)
     return Curve(
         aoa,

@@ -75,7 +75,7 @@ def add_integrator_flags(p: argparse.ArgumentParser, default_formulation="body")
     g = p.add_argument_group("integrator")
     g.add_argument("--formulation", choices=("body", "inertial"), default=default_formulation,
                    help=f"body: the paper's body-frame eqs 5-15; inertial: spin-phase-free, larger steps (default {default_formulation})")
-    g.add_argument("--dt", type=_finite, default=None, help="RK4 step [s] (default per formulation: body 0.002, inertial 0.005)")
+    g.add_argument("--dt", type=_finite, default=None, help="RK4 step [s] (default per formulation: body 0.002, inertial 0.0025)")
     g.add_argument("--t-max", type=_finite, default=DEFAULT_T_MAX, help=f"maximum flight time [s] (default {DEFAULT_T_MAX:g})")
 
 

@@ -45,7 +45,7 @@ __all__ = ["Flight", "Trajectory", "simulate", "DEFAULT_DT", "DEFAULT_T_MAX", "h
 
 #: Default step per formulation [s]; each meets |distance error| <= 1 cm against the
 #: adaptive diffrax reference over 200 random GA-range releases (README, tests).
-DEFAULT_DT = {"body": 0.002, "inertial": 0.005}
+DEFAULT_DT = {"body": 0.002, "inertial": 0.0025}
 DEFAULT_T_MAX = 12.0
 
 
@@ -96,6 +96,7 @@ class _Carry(NamedTuple):
     dy: jax.Array
     y_prev: jax.Array  # state and derivative at the start of the last step, for the
     dy_prev: jax.Array  # ground-contact interpolation done once after the loop
+    comp: jax.Array  # Kahan compensation of the state sum
     separated: jax.Array
     zmin: jax.Array
     landed: jax.Array
@@ -137,11 +138,23 @@ def hermite_ground_contact(p0, dp0, p1, dp1, h, iters: int = 8):
 
 
 def _rk4(f, y, k1, h):
-    """One classical RK4 step of dy/dt = f(y), given k1 = f(y)."""
+    """Increment of one classical RK4 step of dy/dt = f(y), given k1 = f(y)."""
     k2 = f(y + 0.5 * h * k1)
     k3 = f(y + 0.5 * h * k2)
     k4 = f(y + h * k3)
-    return y + (h / 6) * (k1 + 2 * k2 + 2 * k3 + k4)
+    return (h / 6) * (k1 + 2 * k2 + 2 * k3 + k4)
+
+
+def _kahan_add(y, incr, comp):
+    """Compensated ``y + incr``: returns ``(sum, new compensation)``.
+
+    With positions of ~80 m, float32 rounding of each step's increment (ULP ≈ 8e-6 m)
+    would accumulate to millimetres over thousands of steps; Kahan summation keeps
+    the accumulated rounding at a few ULP.
+    """
+    a = incr - comp
+    t = y + a
+    return t, (t - y) - a
 
 
 def _lawson_rk4(f, y, k1, h, i_l):
@@ -151,6 +164,8 @@ def _lawson_rk4(f, y, k1, h, i_l):
     ``((H - h0) × n)/I_L`` (see :func:`discus_jax.dynamics.inertial_rhs`). With
     ``E(τ) = exp(τ [h0/I_L ×])`` and ``n = E(τ) m``, classical RK4 is applied to
     ``(pos, vel, H, m)``, whose derivative is ``(dpos, dvel, dH, E(τ)^T slow)``.
+    Returns the increment of ``(pos, vel, H, m)`` and ``E(h)``; the caller adds it
+    and rotates m into n.
     """
     h0 = y[6:9]
     omega = h0 / i_l
@@ -165,8 +180,7 @@ def _lawson_rk4(f, y, k1, h, i_l):
     k2 = g(y + 0.5 * h * k1, e_half)
     k3 = g(y + 0.5 * h * k2, e_half)
     k4 = g(y + h * k3, e_full)
-    ym = y + (h / 6) * (k1 + 2 * k2 + 2 * k3 + k4)
-    return ym.at[9:12].set(e_full @ ym[9:12])
+    return (h / 6) * (k1 + 2 * k2 + 2 * k3 + k4), e_full
 
 
 def _check_static(formulation, loop, dt, t_max):
@@ -253,9 +267,12 @@ def simulate(
     def advance(c: _Carry) -> _Carry:
         y, k1, sep = c.y, c.dy, c.separated
         if formulation == "body":
-            y1 = _rk4(lambda yy: f(yy, sep)[0], y, k1, h)
+            y1, comp = _kahan_add(y, _rk4(lambda yy: f(yy, sep)[0], y, k1, h), c.comp)
         else:
-            y1 = _lawson_rk4(lambda yy, h0: rhs(yy, params, sep, h0)[0], y, k1, h, params.i_l)
+            incr, e_full = _lawson_rk4(lambda yy, h0: rhs(yy, params, sep, h0)[0], y, k1, h, params.i_l)
+            y1, comp = _kahan_add(y, incr, c.comp)
+            y1 = y1.at[9:12].set(e_full @ y1[9:12])  # m -> n; its compensation is dropped
+            comp = comp.at[9:12].set(0.0)
         dy1, alpha1 = f(y1, sep)
         sep1 = update_flow(sep, alpha1)
         if hysteresis:
@@ -267,12 +284,15 @@ def simulate(
             dy=dy1,
             y_prev=y,
             dy_prev=k1,
+            comp=comp,
             separated=sep1,
             zmin=jnp.minimum(c.zmin, jnp.where(hit, 0.0, y1[2])),
             landed=hit,
         )
 
-    c0 = _Carry(jnp.asarray(0, jnp.int32), y0, dy0, y0, dy0, sep0, jnp.minimum(y0[2], 0.0), jnp.asarray(False))
+    c0 = _Carry(
+        jnp.asarray(0, jnp.int32), y0, dy0, y0, dy0, jnp.zeros_like(y0), sep0, jnp.minimum(y0[2], 0.0), jnp.asarray(False)
+    )
 
     traj = None
     if loop == "while":

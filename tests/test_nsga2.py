@@ -389,7 +389,7 @@ def test_constraints_bounds_and_failed_evaluations():
     X, F, cv = map(np.asarray, (state.X, state.F, state.cv))
     assert np.isfinite(F).all()
     assert (cv == 0).all() and (X[:, 0] >= 0.5).all()
-    np.testing.assert_array_equal(X[:, 1], np.float32(0.3))
+    np.testing.assert_array_equal(X[:, 1], np.asarray(0.3, X.dtype))
     assert (X[:, 2] <= 1.5).all()
     assert F[:, 0].min() == pytest.approx(0.34, abs=5e-3)
 

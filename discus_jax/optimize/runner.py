@@ -244,6 +244,7 @@ class Optimizer:
         k0, k1, k2 = jax.random.split(self._alg_key, 3)
         means = jax.random.uniform(k0, (self.k, len(NAMES)), self.dtype, 0.25, 0.75)
         es = jax.vmap(lambda kk, m: self.strategy.init(kk, m, self.es_params))(jax.random.split(k1, self.k), means)
+        es = jax.tree_util.tree_map(lambda a: jnp.asarray(a, a.dtype), es)  # strong types, as a checkpoint restores them
         X0 = self._to_x(means)
         X0 = jnp.concatenate([X0, nsga2.init(k2, self.low, self.high, self.archive_cfg)[: int(self.cfg.pop) - self.k]])
         F, cv, aux = self._eval(X0, 0)
@@ -264,6 +265,10 @@ class Optimizer:
         es, _ = jax.vmap(self.strategy.tell, in_axes=(0, 0, 0, 0, None))(
             jax.random.split(kt, self.k), U, fit, es, self.es_params
         )
+        # Keep the state's dtypes (with jax_enable_x64, as the CLI sets it, tell promotes mean and std to
+        # float64 via the float64 default params; a checkpoint restores the template's float32 and the
+        # resumed run would diverge from the uninterrupted one).
+        es = jax.tree_util.tree_map(lambda new, old: jnp.asarray(new, old.dtype), es, state["es"])
         archive = nsga2.tell(state["archive"], X, F, cv, self.archive_cfg, aux)
         return {"es": es, "archive": archive, "key": key}
 

@@ -1,0 +1,215 @@
+"""NSGA-II against random search with the same number of robust evaluations.
+
+NSGA-II (the ``quick`` preset by default: pop 64, 30 generations, n = 16, mc)
+evaluates pop × (generations + 1) designs. Random search evaluates the same
+number of designs drawn uniformly in Table 1's GA box, with the same jitted
+robust evaluator (same n, sampler and formulation); its front is the feasible
+non-dominated set of everything it evaluated. NSGA-II's front is the feasible
+non-dominated set of its final population (as ``pareto.csv``).
+
+Both fronts' F2 values are n = 16 estimates selected for being low (optimistic),
+so both fronts are also re-evaluated with fresh keys and a larger n
+(``--reeval-n``, default 256) and their hypervolumes recomputed.
+
+Reported: hypervolumes (reference ``runner.HV_REF``: distance 0 m, F2 5 m), the
+fraction of random-front points dominated by the NSGA-II front (and the converse),
+best distances and lowest F2. Writes ``experiments/results/nsga2_vs_random.json``
+and ``nsga2_vs_random.png``.
+
+Usage::
+
+    .venv/bin/python experiments/nsga2_vs_random.py
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import time
+from pathlib import Path
+
+from discus_jax.batch import use_cpu_devices
+
+N_DEVICES = use_cpu_devices()  # one XLA CPU device per core, before JAX starts
+
+import jax  # noqa: E402
+import jax.numpy as jnp  # noqa: E402
+import numpy as np  # noqa: E402
+
+from discus_jax.optimize import pareto, runner  # noqa: E402
+from discus_jax.optimize.runner import HV_REF, PRESETS, OptimizeConfig, Optimizer, objectives  # noqa: E402
+from discus_jax.robustness import make_robust_evaluator  # noqa: E402
+from discus_jax.variables import GA_HIGH, GA_LOW, N_VARS  # noqa: E402
+
+
+def front_of(F, cv):
+    mask = np.asarray(pareto.pareto_mask(jnp.asarray(F), jnp.asarray(cv)))
+    return np.nonzero(mask)[0]
+
+
+def hv(F) -> float:
+    F = np.asarray(F, dtype=float).reshape(-1, 2)
+    if len(F) == 0:
+        return 0.0
+    return float(pareto.hypervolume_2d(jnp.asarray(F, jnp.float32), jnp.asarray(HV_REF, jnp.float32)))
+
+
+def dominated_fraction(A, B) -> float:
+    """Share of the points of B (minimization, [k, 2]) dominated by some point of A."""
+    A, B = np.asarray(A, float), np.asarray(B, float)
+    if len(B) == 0:
+        return float("nan")
+    le = np.all(A[:, None, :] <= B[None, :, :], axis=-1)
+    lt = np.any(A[:, None, :] < B[None, :, :], axis=-1)
+    return float(np.mean(np.any(le & lt, axis=0)))
+
+
+def evaluate_in_batches(ev, X, pop, key):
+    """Objectives of ``X`` (rows) in batches of ``pop`` (one compiled shape)."""
+    Fs, cvs, auxs = [], [], []
+    n = len(X)
+    pad = (-n) % pop
+    Xp = np.concatenate([X, np.repeat(X[:1], pad, axis=0)]) if pad else X
+    for b in range(len(Xp) // pop):
+        F, cv, aux = objectives(ev(jnp.asarray(Xp[b * pop:(b + 1) * pop], jnp.float32), jax.random.fold_in(key, b)))
+        Fs.append(np.asarray(F, float))
+        cvs.append(np.asarray(cv, float))
+        auxs.append({k: np.asarray(v, float) for k, v in aux.items()})
+    F = np.concatenate(Fs)[:n]
+    cv = np.concatenate(cvs)[:n]
+    aux = {k: np.concatenate([a[k] for a in auxs])[:n] for k in auxs[0]}
+    return F, cv, aux
+
+
+def main(argv=None):
+    here = Path(__file__).resolve().parent
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--out", type=Path, default=here / "results")
+    p.add_argument("--pop", type=int, default=PRESETS["quick"]["pop"])
+    p.add_argument("--generations", type=int, default=PRESETS["quick"]["generations"])
+    p.add_argument("--mc-samples", type=int, default=PRESETS["quick"]["mc_samples"])
+    p.add_argument("--reeval-n", type=int, default=256, help="n for re-evaluating both fronts (0: skip)")
+    p.add_argument("--seed", type=int, default=0)
+    a = p.parse_args(argv)
+    a.out.mkdir(parents=True, exist_ok=True)
+    t_all = time.perf_counter()
+
+    cfg = OptimizeConfig(algorithm="nsga2", pop=a.pop, generations=a.generations, mc_samples=a.mc_samples,
+                         seed=a.seed)
+    ev = make_robust_evaluator(cfg.conditions(), cfg.aero_model(), n=cfg.mc_samples, sampler=cfg.sampler,
+                               crn=cfg.crn, sobol_seed=cfg.seed, dt=cfg.dt, t_max=cfg.t_max,
+                               formulation=cfg.formulation, dtype=jnp.float32)
+    opt = Optimizer(cfg, evaluate=ev)
+    n_designs = cfg.pop * (cfg.generations + 1)
+    print(f"NSGA-II: pop {cfg.pop}, {cfg.generations} generations, n = {cfg.mc_samples} ({cfg.sampler}); "
+          f"{n_designs} designs, {n_designs * (1 + cfg.mc_samples):,} throws on {N_DEVICES} device(s)")
+
+    # ---- NSGA-II
+    t0 = time.perf_counter()
+    state = opt.init_state()
+    hv_hist = [runner.front_metrics(state)[0]]
+    for g in range(1, cfg.generations + 1):
+        state = opt.step(state, g)
+        hv_hist.append(runner.front_metrics(state)[0])
+    jax.block_until_ready(state.F)
+    t_nsga = time.perf_counter() - t0
+    Fn, cvn = np.asarray(state.F, float), np.asarray(state.cv, float)
+    Xn = np.asarray(state.X, float)
+    fn = front_of(Fn, cvn)
+    print(f"  {t_nsga:.1f} s; front {len(fn)} points, HV {hv(Fn[fn]):.2f}")
+
+    # ---- random search, same number of designs, same evaluator
+    t0 = time.perf_counter()
+    rng = np.random.default_rng(10_000 + a.seed)
+    Xr = GA_LOW + rng.random((n_designs, N_VARS)) * (GA_HIGH - GA_LOW)
+    Fr, cvr, _ = evaluate_in_batches(ev, Xr, cfg.pop, jax.random.key(10_000 + a.seed))
+    t_rand = time.perf_counter() - t0
+    fr = front_of(Fr, cvr)
+    print(f"random search: {n_designs} designs in {t_rand:.1f} s; {int(np.sum(cvr <= 0))} feasible; "
+          f"front {len(fr)} points, HV {hv(Fr[fr]):.2f}")
+
+    A, B = Fn[fn], Fr[fr]
+    res = {
+        "settings": {"pop": cfg.pop, "generations": cfg.generations, "mc_samples": cfg.mc_samples,
+                     "sampler": cfg.sampler, "formulation": cfg.formulation, "dtype": "float32", "seed": a.seed,
+                     "designs_each": n_designs, "throws_each": n_designs * (1 + cfg.mc_samples),
+                     "hv_ref": list(HV_REF)},
+        "nsga2": {"hypervolume": hv(A), "front_size": len(fn), "best_distance_m": float(-A[:, 0].min()),
+                  "min_f2_m": float(A[:, 1].min()), "hypervolume_history": hv_hist, "wall_time_s": t_nsga,
+                  "front": [{"distance_m": float(-f[0]), "f2_m": float(f[1])} for f in A]},
+        "random": {"hypervolume": hv(B), "front_size": len(fr), "feasible": int(np.sum(cvr <= 0)),
+                   "best_distance_m": float(-B[:, 0].min()), "min_f2_m": float(B[:, 1].min()),
+                   "wall_time_s": t_rand,
+                   "front": [{"distance_m": float(-f[0]), "f2_m": float(f[1])} for f in B]},
+        "random_front_dominated_by_nsga2": dominated_fraction(A, B),
+        "nsga2_front_dominated_by_random": dominated_fraction(B, A),
+    }
+    print(f"random-front points dominated by the NSGA-II front: {100 * res['random_front_dominated_by_nsga2']:.0f} %"
+          f"; NSGA-II points dominated by the random front: {100 * res['nsga2_front_dominated_by_random']:.0f} %")
+
+    # ---- re-evaluation of both fronts with a larger n and fresh keys
+    re = None
+    if a.reeval_n >= 2:
+        t0 = time.perf_counter()
+        ev2 = make_robust_evaluator(cfg.conditions(), cfg.aero_model(), n=a.reeval_n, sampler=cfg.sampler,
+                                    sobol_seed=cfg.seed, dt=cfg.dt, t_max=cfg.t_max, formulation=cfg.formulation,
+                                    dtype=jnp.float32)
+        Xboth = np.concatenate([Xn[fn], Xr[fr]])
+        F2, cv2, _ = evaluate_in_batches(ev2, Xboth, 16, jax.random.key(20_000 + a.seed))
+        An, Br = F2[: len(fn)], F2[len(fn):]
+        # nominal distances are deterministic; only F2 is re-estimated
+        re = {"n": a.reeval_n, "nsga2_hypervolume": hv(An), "random_hypervolume": hv(Br),
+              "random_front_dominated_by_nsga2": dominated_fraction(An, Br),
+              "nsga2_front_dominated_by_random": dominated_fraction(Br, An),
+              "nsga2_f2_mean_shift_m": float(np.mean(An[:, 1] - A[:, 1])),
+              "random_f2_mean_shift_m": float(np.mean(Br[:, 1] - B[:, 1])),
+              "nsga2_f2_m": [float(v) for v in An[:, 1]], "random_f2_m": [float(v) for v in Br[:, 1]],
+              "wall_time_s": time.perf_counter() - t0}
+        res["reevaluated"] = re
+        print(f"re-evaluated with n = {a.reeval_n}: HV NSGA-II {re['nsga2_hypervolume']:.2f}, random "
+              f"{re['random_hypervolume']:.2f}; F2 mean shift NSGA-II {re['nsga2_f2_mean_shift_m']:+.3f} m, random "
+              f"{re['random_f2_mean_shift_m']:+.3f} m; random points dominated "
+              f"{100 * re['random_front_dominated_by_nsga2']:.0f} %")
+
+    # ---- figure
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(7, 5), dpi=120)
+    feas = cvr <= 0
+    ax.scatter(-Fr[feas, 0], Fr[feas, 1], s=4, c="0.8", label=f"random designs, feasible ({feas.sum()})")
+    for F, style, lab in ((A, "o-", "NSGA-II"), (B, "s-", "random search")):
+        o = np.argsort(-F[:, 0])
+        ax.plot(-F[o, 0], F[o, 1], style, ms=4, lw=1, label=f"{lab} front (n = {cfg.mc_samples}), HV {hv(F):.1f}")
+    if re is not None:
+        ax.scatter(-An[:, 0], An[:, 1], marker="x", s=14, c="C0", alpha=0.6, label=f"NSGA-II front re-evaluated (n = {re['n']})")
+        ax.scatter(-Br[:, 0], Br[:, 1], marker="+", s=18, c="C1", alpha=0.8, label=f"random front re-evaluated (n = {re['n']})")
+    ax.set_xlabel("distance [m] (−F1)")
+    ax.set_ylabel("F2 [m] (eq 18)")
+    top = float(np.nanmax(np.r_[A[:, 1], B[:, 1]] if re is None else np.r_[A[:, 1], B[:, 1], An[:, 1], Br[:, 1]]))
+    ax.axhline(HV_REF[1], color="0.5", ls="--", lw=0.8)
+    ax.set_ylim(0, max(1.0, min(top, 2 * HV_REF[1])) * 1.1)
+    ax.set_title(f"NSGA-II vs random search: {n_designs} designs each, n = {cfg.mc_samples}")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7, loc="upper left")
+    fig.tight_layout()
+    png = a.out / "nsga2_vs_random.png"
+    fig.savefig(png)
+    plt.close(fig)
+
+    devs = jax.devices()
+    res["device"] = {"platform": devs[0].platform, "count": len(devs), "cpu_count": os.cpu_count(),
+                     "host": platform.node()}
+    res["jax"] = jax.__version__
+    res["wall_time_s"] = time.perf_counter() - t_all
+    (a.out / "nsga2_vs_random.json").write_text(json.dumps(res, indent=2) + "\n")
+    print(f"HV NSGA-II {res['nsga2']['hypervolume']:.2f} vs random {res['random']['hypervolume']:.2f}; "
+          f"wrote {a.out / 'nsga2_vs_random.json'}, {png} ({res['wall_time_s']:.0f} s)")
+
+
+if __name__ == "__main__":
+    main()

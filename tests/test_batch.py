@@ -1,0 +1,56 @@
+"""Batched, sharded evaluation equals single-trajectory runs; sweeps."""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from discus_jax import simulate
+from discus_jax.batch import make_batch_simulator
+from discus_jax.sweep import grid_designs, parse_grid, random_designs
+from discus_jax.variables import GA_HIGH, GA_LOW, SWEET_SPOT, InputError
+
+
+def test_two_cpu_devices_available():
+    assert len(jax.devices()) == 2, "conftest forces 2 CPU devices; sharded tests need them"
+
+
+@pytest.mark.parametrize("formulation", ["inertial", "body"])
+def test_sharded_equals_single_device_and_loop(formulation):
+    X = random_designs(37, seed=3)  # not a multiple of the device count or the chunk
+    one = make_batch_simulator(formulation=formulation, devices=jax.devices()[:1], chunk=8, dtype=jnp.float64)
+    two = make_batch_simulator(formulation=formulation, chunk=8, dtype=jnp.float64)
+    assert two.n_devices == 2
+    a, b = one(X), two(X)
+    for f in ("distance", "x", "y", "flight_time", "g1", "max_height", "release_aoa_deg"):
+        np.testing.assert_allclose(np.asarray(a[f] if isinstance(a, dict) else getattr(a, f)),
+                                   np.asarray(getattr(b, f)), rtol=0, atol=1e-12, err_msg=f)
+    np.testing.assert_array_equal(np.asarray(a.in_sector), np.asarray(b.in_sector))
+    # and each row equals the un-batched single-trajectory function
+    for i in (0, 17, 36):
+        s = simulate(jnp.asarray(X[i]), formulation=formulation, loop="while")
+        assert abs(float(s.distance) - float(b.distance[i])) < 1e-9
+
+
+def test_sharded_output_is_sharded():
+    sim = make_batch_simulator(chunk=4)
+    fl = sim(random_designs(8, seed=0))
+    assert len(fl.distance.sharding.device_set) == 2
+
+
+def test_parse_grid_and_product():
+    name, vals = parse_grid("gamma=30:40:3")
+    assert name == "gamma" and np.allclose(vals, [30, 35, 40])
+    X = grid_designs(SWEET_SPOT, [parse_grid("gamma=30:40:3"), parse_grid("r=5:7:2")])
+    assert X.shape == (6, 14)
+    assert np.allclose(X[:, 0], [30, 30, 35, 35, 40, 40]) and np.allclose(X[:, 7], [5, 7] * 3)
+    assert np.allclose(X[:, 1], SWEET_SPOT[1])
+    for bad in ("gamma", "gamma=1:2", "foo=1:2:3", "gamma=1:2:0", "gamma=a:2:3"):
+        with pytest.raises(InputError, match="--grid"):
+            parse_grid(bad)
+
+
+def test_random_designs_in_box():
+    X = random_designs(1000, seed=1)
+    assert np.all(X >= GA_LOW) and np.all(X <= GA_HIGH)
+    assert np.array_equal(X, random_designs(1000, seed=1))

@@ -1,0 +1,421 @@
+"""Tests for `discus_jax.optimize.runner` and the ``optimize`` / ``robustness`` commands.
+
+Tiny runs (pop 8, a few generations, n = 3). In this process the robust
+evaluator of one configuration is built once and shared between runs
+(``shared_evaluators``): a pure function, so this only saves compilations. The
+command-line runs are subprocesses with a persistent compilation cache in a
+temporary folder, so that only the first of them compiles.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from discus_jax import cli
+from discus_jax.optimize import pareto, runner
+from discus_jax.optimize.runner import HISTORY_COLUMNS, OptimizeConfig, run_optimization
+from discus_jax.variables import NAMES
+
+TINY = dict(pop=8, generations=4, mc_samples=3, checkpoint_every=1, seed=1)
+VAR_COLUMNS = [
+    "gamma_deg", "chi_deg", "yaw_deg", "pitch_deg", "roll_deg", "p_revpers", "q_revpers", "r_revpers",
+    "i_t_kgm2", "mass_kg", "d_fca_mm", "r_mr_mm", "thk_mm", "w_mm",
+]
+OUT_COLUMNS = ["distance_m", "f2_m", "mean_distance_m", "foul_fraction"]
+
+
+# ----------------------------------------------------------------------------- helpers
+
+
+@pytest.fixture(scope="module")
+def shared_evaluators():
+    """Memoize ``make_robust_evaluator`` for the runs of this module (same configuration, same jitted function)."""
+    real = runner.make_robust_evaluator
+    cache = {}
+
+    def cached(conditions, aero, **kw):
+        # all configurations here use the default aerodynamic model
+        key = (repr(conditions), tuple(sorted((k, repr(v)) for k, v in kw.items())))
+        if key not in cache:
+            cache[key] = real(conditions, aero, **kw)
+        return cache[key]
+
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(runner, "make_robust_evaluator", cached)
+        yield cache
+
+
+def leaves(state):
+    out = []
+    for leaf in jax.tree_util.tree_leaves(state):
+        if jax.dtypes.issubdtype(leaf.dtype, jax.dtypes.prng_key):
+            leaf = jax.random.key_data(leaf)
+        out.append(np.asarray(leaf))
+    return out
+
+
+def assert_states_equal(a, b):
+    la, lb = leaves(a), leaves(b)
+    assert len(la) == len(lb)
+    for x, y in zip(la, lb):
+        np.testing.assert_array_equal(x, y)
+
+
+def read_csv(path: Path):
+    lines = path.read_text().strip().split("\n")
+    head = lines[0].split(",")
+    rows = np.array([[float(v) for v in line.split(",")] for line in lines[1:]], dtype=float).reshape(-1, len(head))
+    return head, rows
+
+
+def find_row(X, x):
+    """Index of the row of ``X`` that ``x`` (printed with 6 significant digits) is, or None."""
+    close = np.all(np.isclose(X, x, rtol=1e-5, atol=1e-12), axis=1)
+    return int(np.argmax(close)) if close.any() else None
+
+
+def snapshot(folder: Path) -> dict:
+    """{relative path: bytes} of every file below ``folder``."""
+    return {str(p.relative_to(folder)): p.read_bytes() for p in sorted(folder.rglob("*")) if p.is_file()}
+
+
+def run_main(argv, capsys):
+    """``discus_jax.cli.main(argv)`` in this process; restores the x64 flag it sets."""
+    jax.devices()  # backend already up: main's request for one CPU device per core is then a no-op
+    x64 = jax.config.jax_enable_x64
+    capsys.readouterr()
+    try:
+        rc = cli.main([str(a) for a in argv])
+    finally:
+        jax.config.update("jax_enable_x64", x64)
+    cap = capsys.readouterr()
+    return rc, cap.out, cap.err
+
+
+def checkpoint_generation(folder: Path):
+    try:
+        with np.load(folder / runner.CHECKPOINT) as z:
+            return int(z["generation"])
+    except (OSError, ValueError, KeyError, EOFError):
+        return None
+
+
+def two_runs(tmp: Path, cfg: OptimizeConfig, stop: int = 2):
+    """An uninterrupted run into A; a run stopped after ``stop`` generations and resumed, in B."""
+    a, b = tmp / "A", tmp / "B"
+    state_a, hist_a, sweet_a = run_optimization(cfg, a, progress=None)
+    state_s, hist_s, sweet_s = run_optimization(cfg, b, progress=None, stop_after=stop)
+    stopped = {
+        "sweet": sweet_s,
+        "generation": checkpoint_generation(b),
+        "files": sorted(p.name for p in b.iterdir()),
+        "history_len": len(hist_s),
+    }
+    state_b, hist_b, sweet_b = run_optimization(cfg, b, resume=True, progress=None)
+    return dict(cfg=cfg, A=a, B=b, state_a=state_a, hist_a=hist_a, sweet_a=sweet_a,
+                state_b=state_b, hist_b=hist_b, sweet_b=sweet_b, stopped=stopped)
+
+
+@pytest.fixture(scope="module")
+def nsga_runs(tmp_path_factory, shared_evaluators):
+    return two_runs(tmp_path_factory.mktemp("nsga2"), OptimizeConfig(algorithm="nsga2", **TINY))
+
+
+@pytest.fixture(scope="module")
+def cmaes_runs(tmp_path_factory, shared_evaluators):
+    return two_runs(tmp_path_factory.mktemp("cmaes"), OptimizeConfig(algorithm="cmaes-scalarized", cmaes_k=2, **TINY))
+
+
+# ----------------------------------------------------------------------------- resume
+
+
+@pytest.mark.parametrize("runs", ["nsga_runs", "cmaes_runs"])
+def test_resume_gives_the_uninterrupted_front(runs, request):
+    r = request.getfixturevalue(runs)
+    s = r["stopped"]
+    # the stopped run really stopped mid-way: checkpoint at generation 2, no outputs yet
+    assert s["sweet"] is None and s["generation"] == 2 and s["history_len"] == 3
+    assert "pareto.csv" not in s["files"] and runner.CHECKPOINT in s["files"]
+    assert (r["A"] / "pareto.csv").read_bytes() == (r["B"] / "pareto.csv").read_bytes()
+    assert (r["A"] / "sweet_spot.json").read_bytes() == (r["B"] / "sweet_spot.json").read_bytes()
+    assert_states_equal(r["state_a"], r["state_b"])
+    ha, hb = np.asarray(r["hist_a"]), np.asarray(r["hist_b"])
+    np.testing.assert_array_equal(ha[:, :6], hb[:, :6])  # all but wall time
+    assert checkpoint_generation(r["B"]) == r["cfg"].generations
+
+
+def test_same_seed_same_front(nsga_runs, tmp_path):
+    state, _, _ = run_optimization(nsga_runs["cfg"], tmp_path / "C", progress=None)
+    assert (tmp_path / "C" / "pareto.csv").read_bytes() == (nsga_runs["A"] / "pareto.csv").read_bytes()
+    assert_states_equal(state, nsga_runs["state_a"])
+
+
+# ----------------------------------------------------------------------------- outputs
+
+
+@pytest.mark.parametrize("runs", ["nsga_runs", "cmaes_runs"])
+def test_pareto_csv_is_the_feasible_nondominated_front(runs, request):
+    r = request.getfixturevalue(runs)
+    head, rows = read_csv(r["A"] / "pareto.csv")
+    assert head == VAR_COLUMNS + OUT_COLUMNS
+    assert len(rows) >= 1
+    pop = r["state_a"] if r["cfg"].algorithm == "nsga2" else r["state_a"]["archive"]
+    X, F, cv = np.asarray(pop.X, float), np.asarray(pop.F, float), np.asarray(pop.cv, float)
+    mask = np.asarray(pareto.pareto_mask(jnp.asarray(F), jnp.asarray(cv)))
+    assert len(rows) == mask.sum()
+    idx = []
+    for row in rows:
+        i = find_row(X, row[:14])
+        assert i is not None, "a pareto.csv row is not a member of the final population"
+        idx.append(i)
+        assert cv[i] <= 0  # feasible
+        np.testing.assert_allclose(row[14], -F[i, 0], rtol=1e-5)
+        np.testing.assert_allclose(row[15], F[i, 1], rtol=1e-5)
+        assert 0 <= row[17] <= 1
+    Ff = F[idx]
+    for i in range(len(Ff)):
+        dominated = np.all(Ff <= Ff[i], axis=1) & np.any(Ff < Ff[i], axis=1)
+        assert not dominated.any()
+    # rows sorted by distance, longest first
+    assert np.all(np.diff(rows[:, 14]) <= 0)
+    # all inside the GA box
+    assert np.all(rows[:, :14] >= runner.GA_LOW - 1e-6) and np.all(rows[:, :14] <= runner.GA_HIGH + 1e-6)
+
+
+@pytest.mark.parametrize("runs", ["nsga_runs", "cmaes_runs"])
+def test_history_csv(runs, request):
+    r = request.getfixturevalue(runs)
+    cfg = r["cfg"]
+    head, rows = read_csv(r["A"] / "history.csv")
+    assert tuple(head) == HISTORY_COLUMNS == (
+        "generation", "hypervolume", "best_distance_m", "best_f1_m", "best_f2_m", "evaluations", "wall_time_s",
+    )
+    assert len(rows) == cfg.generations + 1
+    np.testing.assert_array_equal(rows[:, 0], np.arange(cfg.generations + 1))
+    np.testing.assert_array_equal(rows[:, 5], cfg.pop * (1 + cfg.mc_samples) * (rows[:, 0] + 1))
+    np.testing.assert_allclose(rows[:, 3], -rows[:, 2])
+    assert np.all(np.diff(rows[:, 6]) >= 0)
+    assert np.all(rows[:, 1] > 0)
+    # elitist survival (NSGA-II population, CMA-ES archive): the hypervolume never drops
+    assert np.all(np.diff(rows[:, 1]) >= -1e-9 * rows[:, 1].max())
+    # the last row is the final front's hypervolume
+    head_p, front = read_csv(r["A"] / "pareto.csv")
+    hv = float(pareto.hypervolume_2d(jnp.asarray(np.stack([-front[:, 14], front[:, 15]], 1)), jnp.asarray(runner.HV_REF)))
+    assert rows[-1, 1] == pytest.approx(hv, rel=1e-4)
+
+
+def test_run_json(nsga_runs):
+    meta = json.loads((nsga_runs["A"] / "run.json").read_text())
+    assert meta["config"] == nsga_runs["cfg"].to_json()
+    assert OptimizeConfig.from_json(meta["config"]) == nsga_runs["cfg"]
+    assert meta["versions"]["jax"] == jax.__version__ and "python" in meta["versions"]
+    assert meta["device"]["platform"] == jax.devices()[0].platform and meta["device"]["count"] >= 1
+    assert "started" in meta and "finished" in meta and meta["wall_time_s"] > 0
+    assert (nsga_runs["A"] / "pareto.png").stat().st_size > 1000
+
+
+@pytest.mark.parametrize("runs", ["nsga_runs", "cmaes_runs"])
+def test_sweet_spot_is_the_knee_of_pareto_csv(runs, request):
+    r = request.getfixturevalue(runs)
+    sweet = json.loads((r["A"] / "sweet_spot.json").read_text())
+    assert list(sweet["design"]) == list(NAMES)
+    head, rows = read_csv(r["A"] / "pareto.csv")
+    x = np.array([sweet["design"][n] for n in NAMES])
+    assert find_row(rows[:, :14], x) is not None, "the sweet spot is not a row of pareto.csv"
+    # the rule, recomputed: objectives (F1 = -distance, F2) normalized to [0, 1] over the front, nearest (0, 0)
+    F = np.stack([-rows[:, 14], rows[:, 15]], axis=1)
+    span = F.max(0) - F.min(0)
+    z = np.where(span > 0, (F - F.min(0)) / np.where(span > 0, span, 1), 0.0)
+    knee = int(np.argmin(np.sum(z * z, axis=1)))
+    np.testing.assert_allclose(rows[knee, :14], x, rtol=1e-5)
+    assert sweet["distance_m"] == pytest.approx(rows[knee, 14], rel=1e-5)
+    assert sweet["f2_m"] == pytest.approx(rows[knee, 15], rel=1e-5)
+    assert sweet["mc_samples"] == r["cfg"].mc_samples and sweet["sampler"] == r["cfg"].sampler
+
+
+# ----------------------------------------------------------------------------- the command line
+
+
+def discus_cmd():
+    exe = Path(sys.executable).with_name("discus-jax")
+    return [str(exe)] if exe.exists() else [sys.executable, "-m", "discus_jax.cli"]
+
+
+@pytest.fixture(scope="module")
+def cli_env(tmp_path_factory):
+    env = dict(os.environ)
+    env.update(
+        JAX_COMPILATION_CACHE_DIR=str(tmp_path_factory.mktemp("jax_cache")),
+        JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS="0",
+        JAX_PERSISTENT_CACHE_MIN_ENTRY_SIZE_BYTES="-1",
+        PYTHONUNBUFFERED="1",
+    )
+    return env
+
+
+CLI_TINY = ["--pop", "8", "--generations", "60", "--mc-samples", "3", "--seed", "5", "--checkpoint-every", "1"]
+
+
+def test_kill9_then_resume_matches_uninterrupted(tmp_path, cli_env):
+    full = tmp_path / "full"
+    p = subprocess.run(discus_cmd() + ["optimize", *CLI_TINY, "--quiet", "--out", str(full)],
+                       env=cli_env, capture_output=True, text=True, timeout=300)
+    assert p.returncode == 0, p.stderr
+    assert (full / "pareto.csv").exists()
+
+    killed = tmp_path / "killed"
+    log = tmp_path / "killed.log"
+    with open(log, "w") as f:
+        proc = subprocess.Popen(discus_cmd() + ["optimize", *CLI_TINY, "--out", str(killed)],
+                                env=cli_env, stdout=f, stderr=subprocess.STDOUT)
+    try:
+        t0 = time.monotonic()
+        while time.monotonic() - t0 < 240:
+            g = checkpoint_generation(killed)
+            if g is not None and g >= 1 and "gen " in log.read_text():
+                break
+            if proc.poll() is not None:
+                break
+            time.sleep(0.01)
+        assert proc.poll() is None, f"the run ended before it could be killed:\n{log.read_text()}"
+        os.kill(proc.pid, signal.SIGKILL)
+        proc.wait(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode == -signal.SIGKILL
+    g = checkpoint_generation(killed)
+    assert g is not None and 1 <= g < 60, g
+    assert not (killed / "pareto.csv").exists()  # killed mid-run
+
+    p = subprocess.run(discus_cmd() + ["optimize", "--resume", str(killed), "--quiet"],
+                       env=cli_env, capture_output=True, text=True, timeout=300)
+    assert p.returncode == 0, p.stderr
+    assert "resuming" in p.stdout
+    assert (killed / "pareto.csv").read_bytes() == (full / "pareto.csv").read_bytes()
+    assert (killed / "sweet_spot.json").read_bytes() == (full / "sweet_spot.json").read_bytes()
+    ha, hb = read_csv(full / "history.csv")[1], read_csv(killed / "history.csv")[1]
+    np.testing.assert_array_equal(ha[:, :6], hb[:, :6])
+
+
+BASE = ["optimize", "--pop", "8", "--generations", "2", "--mc-samples", "3"]
+
+
+@pytest.mark.parametrize(
+    "extra, flag",
+    [
+        (["--pop", "3"], "--pop"),
+        (["--mc-samples", "1"], "--mc-samples"),
+        (["--sampler", "foo"], "--sampler"),
+        (["--algorithm", "cmaes-scalarized", "--cmaes-k", "4"], "--pop"),  # 8 // 4 < 4 samples per CMA-ES
+        (["--checkpoint-every", "0"], "--checkpoint-every"),
+    ],
+)
+def test_bad_flags_exit_2_and_write_nothing(extra, flag, tmp_path, capsys):
+    out = tmp_path / "run"
+    rc, so, se = run_main(BASE + extra + ["--out", out], capsys)
+    assert rc == 2
+    assert flag in se
+    assert not out.exists()
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_resume_nonexistent(tmp_path, capsys):
+    rc, so, se = run_main(["optimize", "--resume", tmp_path / "nonexistent"], capsys)
+    assert rc == 2 and "--resume" in se
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_resume_a_folder_that_is_not_a_run(tmp_path, capsys):
+    d = tmp_path / "notes"
+    d.mkdir()
+    (d / "readme.txt").write_text("not a run\n")
+    before = snapshot(d)
+    rc, so, se = run_main(["optimize", "--resume", d], capsys)
+    assert rc == 2 and "--resume" in se and "not a discus-jax run" in se
+    assert snapshot(d) == before
+    # an empty folder neither
+    e = tmp_path / "empty"
+    e.mkdir()
+    rc, so, se = run_main(["optimize", "--resume", e], capsys)
+    assert rc == 2 and "--resume" in se
+    assert list(e.iterdir()) == []
+
+
+def test_resume_with_a_changed_configuration(nsga_runs, tmp_path, capsys):
+    d = tmp_path / "run"
+    shutil.copytree(nsga_runs["A"], d)
+    before = snapshot(d)
+    rc, so, se = run_main(["optimize", "--resume", d, "--pop", "16"], capsys)
+    assert rc == 2 and "--pop" in se and "16" in se and "8" in se
+    rc, so, se = run_main(["optimize", "--resume", d, "--sampler", "lhs", "--seed", "1"], capsys)
+    assert rc == 2 and "--sampler" in se and "--seed" not in se  # only what differs is named
+    assert snapshot(d) == before
+    # a run folder without its checkpoint cannot be resumed
+    (d / runner.CHECKPOINT).unlink()
+    before = snapshot(d)
+    rc, so, se = run_main(["optimize", "--resume", d], capsys)
+    assert rc == 2 and "checkpoint" in se
+    assert snapshot(d) == before
+
+
+def test_out_existing_nonempty_folder_is_not_overwritten(tmp_path, capsys):
+    d = tmp_path / "busy"
+    d.mkdir()
+    (d / "pareto.csv").write_text("precious\n")
+    (d / "other.txt").write_text("keep\n")
+    before = snapshot(d)
+    rc, so, se = run_main(BASE + ["--out", d], capsys)
+    assert rc == 2 and "--out" in se
+    assert snapshot(d) == before
+    # a missing parent folder is refused too
+    rc, so, se = run_main(BASE + ["--out", tmp_path / "no" / "such"], capsys)
+    assert rc == 2 and "--out" in se
+    assert not (tmp_path / "no").exists()
+
+
+def test_robustness_from_sweet_spot_json(nsga_runs, capsys):
+    sweet_path = nsga_runs["A"] / "sweet_spot.json"
+    rc, so, se = run_main(["robustness", "--from", sweet_path, "--json", "--mc-samples", "20"], capsys)
+    assert rc == 0, se
+    res = json.loads(so.strip().splitlines()[-1])
+    assert set(res) == {"distance_m", "f2_m", "mean_distance_m", "foul_fraction"}
+    sweet = json.loads(sweet_path.read_text())
+    # float64 re-evaluation of the float32 optimizer's nominal distance
+    assert res["distance_m"] == pytest.approx(sweet["distance_m"], abs=0.05)
+    assert res["f2_m"] >= 0 and 0 <= res["foul_fraction"] <= 1
+    assert res["mean_distance_m"] > 0
+
+
+def test_robustness_default_design(capsys):
+    rc, so, se = run_main(["robustness", "--json"], capsys)
+    assert rc == 0, se
+    res = json.loads(so.strip().splitlines()[-1])
+    assert set(res) == {"distance_m", "f2_m", "mean_distance_m", "foul_fraction"}
+    # default design: the seed's Table 2 sweet spot (about 76.4 m in this model), n = 1000
+    assert 70 < res["distance_m"] < 85
+    assert 0 < res["f2_m"] < 10
+    assert abs(res["mean_distance_m"] - res["distance_m"]) < 5
+    assert 0 <= res["foul_fraction"] <= 1
+
+
+def test_robustness_bad_input(tmp_path, capsys):
+    rc, _, se = run_main(["robustness", "--mc-samples", "1"], capsys)
+    assert rc == 2 and "--mc-samples" in se
+    rc, _, se = run_main(["robustness", "--sampler", "foo"], capsys)
+    assert rc == 2 and "--sampler" in se
+    rc, _, se = run_main(["robustness", "--from", tmp_path / "missing.json"], capsys)
+    assert rc == 2 and "--from" in se

@@ -1,0 +1,89 @@
+"""RK4 `simulate` against the adaptive diffrax reference (Dopri8, rtol = atol = 1e-11, event at Z = 0).
+
+200 releases drawn uniformly from the GA ranges of Table 1 (fixed seed). The reference
+is computed once per module (float64, body equations) and reused for both formulations
+and both precisions. Run with ``pytest -s`` to see the worst errors.
+"""
+
+import time
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from discus_jax import integrate, reference, variables
+
+N_RELEASES = 200
+SEED = 20140101
+TOL = 0.01  # m, the documented accuracy of DEFAULT_DT (integrate.DEFAULT_DT docstring, README)
+DT = integrate.DEFAULT_DT
+
+# Measured with this seed at dt = 0.005 s, the inertial formulation was 1.98 cm off on
+# release #103 (a wobbling throw whose |AoA| sweeps the kinks of the piecewise-linear AoA
+# table many times; the body formulation errs as much at that step), hence its default
+# 0.0025 s.
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _x64():
+    prev = bool(jax.config.read("jax_enable_x64"))
+    jax.config.update("jax_enable_x64", True)
+    yield
+    jax.config.update("jax_enable_x64", prev)
+
+
+@pytest.fixture(scope="module")
+def releases():
+    rng = np.random.default_rng(SEED)
+    return rng.uniform(variables.GA_LOW, variables.GA_HIGH, size=(N_RELEASES, variables.N_VARS))
+
+
+@pytest.fixture(scope="module")
+def ref(releases):
+    t0 = time.perf_counter()
+    f = jax.jit(reference.reference_flight)
+    out = {k: [] for k in ("distance", "x", "y", "flight_time", "landed")}
+    for x in releases:
+        r = f(jnp.asarray(x, jnp.float64))
+        for k in out:
+            out[k].append(np.asarray(getattr(r, k)))
+    out = {k: np.stack(v) for k, v in out.items()}
+    print(f"\nreference: {N_RELEASES} releases in {time.perf_counter() - t0:.1f} s")
+    assert np.all(out["landed"]), "every GA-range release lands before t_max"
+    return out
+
+
+def _compare(releases, ref, form, dtype, dt):
+    f = jax.jit(jax.vmap(lambda x: integrate.simulate(x, formulation=form, dt=dt, loop="while")))
+    r = jax.tree_util.tree_map(np.asarray, f(jnp.asarray(releases, dtype)))
+    assert r.distance.dtype == np.dtype(dtype)
+    assert np.all(r.landed)
+    err = {k: np.abs(getattr(r, k).astype(np.float64) - ref[k]) for k in ("distance", "x", "y", "flight_time")}
+    k = int(np.argmax(err["distance"]))
+    print(
+        f"\n{form:8s} {np.dtype(dtype).name} dt={dt}: |distance error| max {err['distance'][k] * 100:.3f} cm "
+        f"(release #{k}, {ref['distance'][k]:.2f} m), median {np.median(err['distance']) * 100:.4f} cm, "
+        f"99th pct {np.percentile(err['distance'], 99) * 100:.3f} cm; max |dX| {err['x'].max() * 100:.3f} cm, "
+        f"|dY| {err['y'].max() * 100:.3f} cm, |dt_f| {err['flight_time'].max() * 1e3:.3f} ms"
+    )
+    return err["distance"]
+
+
+@pytest.mark.parametrize(
+    "form, dtype",
+    [
+        ("body", jnp.float64),
+        ("body", jnp.float32),
+        pytest.param("inertial", jnp.float64),
+        pytest.param("inertial", jnp.float32),
+    ],
+)
+def test_default_dt_within_1cm_of_reference(releases, ref, form, dtype):
+    err = _compare(releases, ref, form, dtype, DT[form])
+    assert np.max(err) <= TOL
+
+
+def test_inertial_half_default_dt_within_1cm_of_reference(releases, ref):
+    err = _compare(releases, ref, "inertial", jnp.float64, DT["inertial"] / 2)
+    assert np.max(err) <= TOL

@@ -1,0 +1,212 @@
+"""Tests for `discus_jax.robustness`: eq (18), the perturbation samplers, the jitted evaluator.
+
+Fast (tiny n and pop, float32, the ``inertial`` formulation).
+"""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import discus_jax
+from discus_jax.robustness import (
+    SAMPLERS,
+    make_robust_evaluator,
+    perturbations,
+    robustness_stats,
+    sobol_base,
+)
+from discus_jax.variables import MC_HALF_WIDTH, N_VARS, SWEET_SPOT, Conditions, InputError, design
+
+F32 = jnp.float32
+
+
+# ----------------------------------------------------------------------------- eq (18) and companions
+
+
+def _stats(nom, nom_landed, pert, pert_landed, pert_in):
+    nom = jnp.asarray(nom, F32)
+    return robustness_stats(
+        nom,
+        jnp.asarray(nom_landed),
+        jnp.ones_like(nom),
+        jnp.asarray(pert, F32),
+        jnp.asarray(pert_landed),
+        jnp.asarray(pert_in),
+    )
+
+
+def test_f2_is_rms_about_the_candidate_not_the_sample_std():
+    # All perturbed throws 2 m longer than the candidate: sample std 0, F2 = sqrt(4 * 2^2 / 3).
+    pert = [[12.0, 12.0, 12.0, 12.0]]
+    r = _stats([10.0], [True], pert, [[True] * 4], [[True] * 4])
+    f2 = np.sqrt(4 * 2.0**2 / 3)
+    assert float(r.f2[0]) == pytest.approx(f2, rel=1e-6)
+    assert np.std(pert[0], ddof=1) == 0.0  # the sample std about the mean is different
+    assert float(r.mean_distance[0]) == pytest.approx(12.0)
+    assert float(r.foul_fraction[0]) == 0.0
+    assert float(r.distance[0]) == pytest.approx(10.0)
+
+
+def test_f2_hand_computed_two_candidates():
+    nom = [50.0, 70.0]
+    pert = [[49.0, 52.0, 50.5], [69.0, 71.0, 75.0]]
+    r = _stats(nom, [True, True], pert, [[True] * 3] * 2, [[True, False, True], [True] * 3])
+    for i in range(2):
+        d = np.asarray(pert[i]) - nom[i]
+        assert float(r.f2[i]) == pytest.approx(np.sqrt(np.sum(d**2) / 2), rel=1e-6)
+        assert float(r.mean_distance[i]) == pytest.approx(np.mean(pert[i]), rel=1e-6)
+        # differs from the sample std about the mean
+        assert abs(float(r.f2[i]) - np.std(pert[i], ddof=1)) > 0.1
+    assert float(r.foul_fraction[0]) == pytest.approx(1 / 3)
+    assert float(r.foul_fraction[1]) == 0.0
+
+
+def test_not_landed_counts_as_distance_zero_and_foul():
+    # The second perturbed throw did not land: its (NaN) distance counts as 0 and as a foul.
+    nom = [60.0]
+    pert = [[61.0, np.nan, 59.0, 60.0]]
+    landed = [[True, False, True, True]]
+    in_sector = [[True, False, True, True]]
+    r = _stats(nom, [True], pert, landed, in_sector)
+    fd = np.array([61.0, 0.0, 59.0, 60.0])
+    assert float(r.f2[0]) == pytest.approx(np.sqrt(np.sum((fd - 60.0) ** 2) / 3), rel=1e-6)
+    assert float(r.mean_distance[0]) == pytest.approx(fd.mean(), rel=1e-6)
+    assert float(r.foul_fraction[0]) == pytest.approx(0.25)
+    assert np.all(np.isfinite(np.asarray(r.f2)))
+
+
+# ----------------------------------------------------------------------------- samplers
+
+
+def _delta(sampler, key=0, pop=3, n=16, crn=False, seed=0):
+    base = sobol_base(n, seed) if sampler == "sobol" else None
+    return np.asarray(perturbations(jax.random.key(key), pop, n, sampler, crn=crn, base=base, dtype=F32))
+
+
+@pytest.mark.parametrize("sampler", SAMPLERS)
+def test_sampler_shape_range_and_determinism(sampler):
+    d = _delta(sampler, pop=3, n=16)
+    assert d.shape == (3, 16, N_VARS)
+    assert d.dtype == np.float32
+    assert np.all(d >= -1.0) and np.all(d <= 1.0)
+    np.testing.assert_array_equal(d, _delta(sampler, pop=3, n=16))  # same key, same δ
+    assert not np.array_equal(d, _delta(sampler, key=1, pop=3, n=16))  # another key, other δ
+    # candidates get their own δ unless crn
+    assert not np.array_equal(d[0], d[1])
+
+
+@pytest.mark.parametrize("sampler", SAMPLERS)
+def test_crn_identical_for_all_candidates(sampler):
+    d = _delta(sampler, pop=4, n=16, crn=True)
+    assert d.shape == (4, 16, N_VARS)
+    for i in range(1, 4):
+        np.testing.assert_array_equal(d[i], d[0])
+    assert np.all(np.abs(d) <= 1.0)
+
+
+@pytest.mark.parametrize("n", [16, 37])
+def test_lhs_one_point_per_stratum(n):
+    pop = 3
+    d = _delta("lhs", key=3, pop=pop, n=n)
+    strata = np.floor((d.astype(np.float64) + 1.0) / 2.0 * n).astype(int)  # [pop, n, 14]
+    for c in range(pop):
+        for v in range(N_VARS):
+            np.testing.assert_array_equal(np.sort(strata[c, :, v]), np.arange(n))
+    # the permutations differ between candidates (not one Latin square for all)
+    assert not np.array_equal(strata[0], strata[1])
+
+
+def test_sobol_is_a_shifted_base_per_candidate():
+    n, pop = 32, 3
+    base = sobol_base(n, 7)
+    d = np.asarray(perturbations(jax.random.key(5), pop, n, "sobol", base=base, dtype=F32), dtype=np.float64)
+    u = (d + 1.0) / 2.0
+    shifts = []
+    for c in range(pop):
+        s = np.mod(u[c] - base, 1.0)  # one Cranley-Patterson shift per variable
+        s = np.where(s > 0.999, s - 1.0, s)  # wrap-around of values next to 0
+        np.testing.assert_allclose(s, np.broadcast_to(s[0], s.shape), atol=2e-6)
+        shifts.append(s[0])
+    assert not np.allclose(shifts[0], shifts[1])
+    # base itself: n points in [0, 1), deterministic per seed
+    assert base.shape == (n, N_VARS) and np.all((base >= 0) & (base < 1))
+    np.testing.assert_array_equal(base, sobol_base(n, 7))
+
+
+def test_sobol_without_base_is_an_error():
+    with pytest.raises(ValueError, match="base"):
+        perturbations(jax.random.key(0), 2, 4, "sobol")
+
+
+def test_mc_is_roughly_uniform():
+    d = _delta("mc", key=11, pop=4, n=20000).reshape(-1, N_VARS)  # 80,000 points per variable
+    m = d.mean(axis=0)
+    v = d.var(axis=0)
+    # U(-1, 1): mean 0 (sd of the estimate 0.002), variance 1/3 (sd ~0.0011)
+    assert np.all(np.abs(m) < 0.015)
+    assert np.all(np.abs(v - 1 / 3) < 0.01)
+    assert d.min() >= -1.0 and d.max() <= 1.0
+    # roughly flat histogram
+    h, _ = np.histogram(d[:, 0], bins=10, range=(-1, 1))
+    assert np.all(np.abs(h / len(d) - 0.1) < 0.01)
+
+
+# ----------------------------------------------------------------------------- evaluator
+
+
+def test_evaluator_matches_one_by_one_simulation():
+    pop, n = 2, 3
+    X = np.stack([SWEET_SPOT, design(gamma=33.0, r=5.0, pitch=30.0)]).astype(np.float32)
+    cond = Conditions()
+    ev = make_robust_evaluator(cond, n=n, sampler="mc", dtype=F32)
+    key = jax.random.key(42)
+    rob = ev(jnp.asarray(X), key)
+
+    delta = np.asarray(perturbations(key, pop, n, "mc", crn=False, dtype=F32))
+    half = np.asarray(MC_HALF_WIDTH, np.float32)
+    sim = jax.jit(lambda x: discus_jax.simulate(x, cond, formulation="inertial", loop="while"))
+    for i in range(pop):
+        fc = sim(jnp.asarray(X[i]))
+        assert bool(fc.landed)
+        np.testing.assert_allclose(float(rob.distance[i]), float(fc.distance), atol=1e-3)
+        np.testing.assert_allclose(float(rob.g1[i]), float(fc.g1), atol=1e-3)
+        fd, fouls = [], []
+        for j in range(n):
+            xp = (X[i] + delta[i, j] * half).astype(np.float32)
+            fl = sim(jnp.asarray(xp))
+            fd.append(float(fl.distance) if bool(fl.landed) else 0.0)
+            fouls.append(not bool(fl.in_sector))
+        fd = np.asarray(fd)
+        f2 = np.sqrt(np.sum((fd - float(fc.distance)) ** 2) / (n - 1))
+        np.testing.assert_allclose(float(rob.f2[i]), f2, atol=1e-3)
+        np.testing.assert_allclose(float(rob.mean_distance[i]), fd.mean(), atol=1e-3)
+        assert float(rob.foul_fraction[i]) == pytest.approx(np.mean(fouls))
+    assert rob.f2.shape == (pop,) and rob.landed.dtype == jnp.bool_
+    # deterministic for a key
+    rob2 = ev(jnp.asarray(X), key)
+    np.testing.assert_array_equal(np.asarray(rob.f2), np.asarray(rob2.f2))
+
+
+def test_evaluator_crn_gives_same_f2_for_identical_candidates():
+    X = jnp.asarray(np.tile(SWEET_SPOT, (3, 1)), F32)
+    key = jax.random.key(1)
+    crn = make_robust_evaluator(n=4, sampler="lhs", crn=True, dtype=F32)(X, key)
+    f = np.asarray(crn.f2)
+    assert f[0] == f[1] == f[2] and f[0] > 0
+
+
+# ----------------------------------------------------------------------------- bad input
+
+
+@pytest.mark.parametrize("n", [1, 0, -3])
+def test_n_below_two_is_an_input_error(n):
+    with pytest.raises(InputError, match="--mc-samples"):
+        make_robust_evaluator(n=n)
+
+
+def test_unknown_sampler_is_an_input_error():
+    with pytest.raises(InputError, match="--sampler") as e:
+        make_robust_evaluator(n=4, sampler="halton")
+    for s in SAMPLERS:
+        assert s in str(e.value)

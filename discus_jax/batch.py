@@ -81,7 +81,6 @@ def sharded_simulate(
     dt: float | None = None,
     t_max: float = DEFAULT_T_MAX,
     formulation: str = "inertial",
-    unroll: int = 1,
 ) -> Flight:
     """Traceable: simulate ``x: float[B, 14]`` (Table 1 units) sharded over ``mesh``.
 
@@ -95,7 +94,7 @@ def sharded_simulate(
         x = jnp.concatenate([x, jnp.broadcast_to(x[:1], (pad, x.shape[1]))], axis=0)
 
     def one(xi):
-        return _strip(simulate(xi, conditions, aero, dt=dt, t_max=t_max, formulation=formulation, loop="while", unroll=unroll))
+        return _strip(simulate(xi, conditions, aero, dt=dt, t_max=t_max, formulation=formulation, loop="while"))
 
     def local(xl):
         return jax.lax.map(one, xl, batch_size=min(chunk, xl.shape[0]))
@@ -118,7 +117,6 @@ def make_batch_simulator(
     dtype=jnp.float32,
     devices=None,
     chunk: int = DEFAULT_CHUNK,
-    unroll: int = 1,
 ) -> Callable[[np.ndarray], Flight]:
     """A jitted function ``X: float[B, 14] (Table 1 units) -> Flight`` of ``float[B]`` fields.
 
@@ -134,7 +132,7 @@ def make_batch_simulator(
     @jax.jit
     def run(xb):
         return sharded_simulate(
-            xb, conditions, aero, mesh=mesh, chunk=chunk, dt=dt, t_max=t_max, formulation=formulation, unroll=unroll
+            xb, conditions, aero, mesh=mesh, chunk=chunk, dt=dt, t_max=t_max, formulation=formulation
         )
 
     def call(x) -> Flight:

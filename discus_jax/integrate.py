@@ -209,7 +209,6 @@ def simulate(
     formulation: str = "body",
     loop: str = "scan",
     record: bool = False,
-    unroll: int = 1,
 ) -> Flight:
     """Simulate one throw.
 
@@ -223,8 +222,6 @@ def simulate(
         formulation: ``"body"`` (paper, eqs 5-15) or ``"inertial"`` (spin-phase free).
         loop: ``"scan"`` (reverse-differentiable, records) or ``"while"`` (early exit).
         record: return the sampled :class:`Trajectory` (scan only).
-        unroll: RK4 steps per ``while`` iteration (static; steps after landing are
-            masked), trading loop overhead against wasted work at the end.
 
     Returns:
         :class:`Flight`.
@@ -296,17 +293,7 @@ def simulate(
 
     traj = None
     if loop == "while":
-        if unroll == 1:
-            body_fn = advance
-        else:
-
-            def body_fn(c):
-                for _ in range(unroll):  # several masked steps per loop iteration
-                    new = advance(c)
-                    c = jax.tree_util.tree_map(lambda a, b: jnp.where(c.landed, a, b), c, new)
-                return c
-
-        c = jax.lax.while_loop(lambda c: (~c.landed) & (c.step < n_steps), body_fn, c0)
+        c = jax.lax.while_loop(lambda c: (~c.landed) & (c.step < n_steps), advance, c0)
     else:
 
         def body(c, _):

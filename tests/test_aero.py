@@ -23,12 +23,6 @@ HEADER = "d_fca_mm,r_mr_mm,thk_mm,w_mm,aoa_deg,cd,cl,cm"
 SWEET_GEOMETRY = (55.0, 6.3, 38.0, 181.5)  # a geometry of the shipped table (seed Table 2 / Fig. 9)
 
 
-@pytest.fixture(scope="module", autouse=True)
-def _x64():
-    prev = bool(jax.config.read("jax_enable_x64"))
-    jax.config.update("jax_enable_x64", True)
-    yield
-    jax.config.update("jax_enable_x64", prev)
 
 
 def _x_si(sizes_mm, base=None):

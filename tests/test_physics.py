@@ -26,12 +26,6 @@ DT = integrate.DEFAULT_DT  # read at call time by the helpers (others may tune i
 COND = Conditions()
 
 
-@pytest.fixture(scope="module", autouse=True)
-def _x64():
-    prev = bool(jax.config.read("jax_enable_x64"))
-    jax.config.update("jax_enable_x64", True)
-    yield
-    jax.config.update("jax_enable_x64", prev)
 
 
 # --------------------------------------------------------------------------------------

@@ -25,12 +25,6 @@ DT = integrate.DEFAULT_DT
 # 0.0025 s.
 
 
-@pytest.fixture(scope="module", autouse=True)
-def _x64():
-    prev = bool(jax.config.read("jax_enable_x64"))
-    jax.config.update("jax_enable_x64", True)
-    yield
-    jax.config.update("jax_enable_x64", prev)
 
 
 @pytest.fixture(scope="module")

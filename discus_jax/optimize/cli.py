@@ -52,6 +52,7 @@ def _config_from_args(args):
     pick = lambda name, default: getattr(args, name) if getattr(args, name) is not None else base.get(name, default)  # noqa: E731
     d = OptimizeConfig()
     integ = integrator_from_args(args)
+    c = conditions_from_args(args)
     return OptimizeConfig(
         algorithm=args.algorithm,
         pop=pick("pop", d.pop),
@@ -64,13 +65,13 @@ def _config_from_args(args):
         formulation=integ["formulation"],
         dt=integ["dt"],
         t_max=integ["t_max"],
-        speed=float(args.speed),
-        release=tuple(float(v) for v in args.release),
-        rho=float(args.rho),
-        g=float(args.g),
-        wind=tuple(float(v) for v in args.wind),
-        sector_deg=float(args.sector),
-        i_l=None if args.il is None else float(args.il),
+        speed=c.speed,
+        release=c.release,
+        rho=c.rho,
+        g=c.g,
+        wind=c.wind,
+        sector_deg=c.sector_deg,
+        i_l=None if math.isnan(c.i_l) else c.i_l,
         aero_table=None if args.aero_table is None else str(Path(args.aero_table).resolve()),
         falling_table=None if args.falling_table is None else str(Path(args.falling_table).resolve()),
         interp=args.interp,

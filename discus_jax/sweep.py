@@ -96,7 +96,12 @@ def cmd_sweep(args) -> int:
     from .batch import make_batch_simulator
 
     dtype = jnp.float64 if args.float64 else jnp.float32
-    sim = make_batch_simulator(cond, model, dtype=dtype, chunk=int(args.chunk), **integ)
+    devices = None
+    if args.devices is not None:
+        if not (1 <= args.devices <= len(jax.devices())):
+            raise InputError(f"--devices = {args.devices}: valid range is [1, {len(jax.devices())}]")
+        devices = jax.devices()[: args.devices]
+    sim = make_batch_simulator(cond, model, dtype=dtype, chunk=int(args.chunk), devices=devices, **integ)
     t0 = time.perf_counter()
     fl = sim(X)  # compiles, then runs
     jax.block_until_ready(fl.distance)
@@ -169,6 +174,7 @@ def register(sub):
     p.add_argument("--json", action="store_true", help="print a JSON summary with the throughput")
     p.add_argument("--float64", action="store_true", help="double precision (default float32)")
     p.add_argument("--chunk", type=int, default=256, help="throws per vmapped chunk on a device")
+    p.add_argument("--devices", type=int, default=None, metavar="N", help="use the first N devices (default all)")
     p.add_argument("--no-repeat", action="store_true",
                    help="run once (throughput then includes compilation); default runs twice and times the second")
     add_design_flags(p)

@@ -108,3 +108,10 @@ def test_sweep_bad_input(capsys, tmp_path):
     assert rc == 2 and "two-variable" in err and not (tmp_path / "x.png").exists()
     rc, _, err = run(capsys, "sweep")
     assert rc == 2 and "--grid" in err
+
+
+def test_sweep_devices_flag(capsys):
+    rc, out, _ = run(capsys, "sweep", "--random", "6", "--devices", "1", "--json", "--no-repeat")
+    assert rc == 0 and json.loads(out)["devices"] == 1
+    rc, _, err = run(capsys, "sweep", "--random", "6", "--devices", "5")
+    assert rc == 2 and "--devices = 5" in err

@@ -27,11 +27,14 @@ import jax  # noqa: E402
 import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
 
-from discus_jax.batch import make_batch_simulator  # noqa: E402
+from discus_jax.adaptive import simulate_adaptive  # noqa: E402
+from discus_jax.batch import batch_mesh, make_batch_simulator, map_sharded  # noqa: E402
 from discus_jax.reference import reference_flight  # noqa: E402
 from discus_jax.variables import GA_HIGH, GA_LOW, MC_HALF_WIDTH, SWEET_SPOT  # noqa: E402
 
 STEPS = {"inertial": (0.0025, 0.005, 0.01, 0.02), "body": (0.001, 0.002, 0.004)}
+#: Experimental per-throw adaptive integrator (discus_jax.adaptive): (label, rtol, atol).
+ADAPTIVE = (("adaptive rtol 1e-6", 1e-6, (1e-4, 1e-4, 1e-6, 1e-5)), ("adaptive rtol 1e-7", 1e-7, (1e-5, 1e-5, 1e-7, 1e-6)))
 
 
 def release_set(name: str, n: int) -> np.ndarray:
@@ -72,6 +75,21 @@ def main():
                 results.setdefault(sname, {}).setdefault(form, {})[str(dt)] = row
                 print(f"   {form:<9} dt {dt * 1e3:5.2f} ms  worst {row['worst_cm']:7.3f} cm  median "
                       f"{row['median_cm']:7.4f} cm  {rate:9,.0f} traj/s", flush=True)
+        mesh = batch_mesh()
+        for label, rtol, atol in ADAPTIVE:
+            run = jax.jit(lambda xb, rtol=rtol, atol=atol: map_sharded(
+                lambda xi: simulate_adaptive(xi, rtol=rtol, atol=atol), xb, mesh=mesh))
+            d = np.asarray(run(jnp.asarray(X[: args.n_ref], jnp.float32)).distance, dtype=float)
+            err = np.abs(d - ref)
+            xb = jnp.asarray(X[: args.batch], jnp.float32)
+            jax.block_until_ready(run(xb).distance)
+            t = time.perf_counter()
+            jax.block_until_ready(run(xb).distance)
+            rate = args.batch / (time.perf_counter() - t)
+            row = {"worst_cm": 100 * float(err.max()), "median_cm": 100 * float(np.median(err)), "traj_per_s": rate}
+            results[sname].setdefault("adaptive", {})[label] = row
+            print(f"   {label:<22} worst {row['worst_cm']:7.3f} cm  median {row['median_cm']:7.4f} cm  "
+                  f"{rate:9,.0f} traj/s", flush=True)
     meta = {"host": platform.node(), "cpu_count": os.cpu_count(), "jax": jax.__version__,
             "devices": len(jax.devices()), "load_end": os.getloadavg(), "n_ref": args.n_ref, "batch": args.batch}
     out.parent.mkdir(parents=True, exist_ok=True)

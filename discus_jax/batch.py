@@ -35,6 +35,7 @@ __all__ = [
     "batch_mesh",
     "init_distributed",
     "make_batch_simulator",
+    "map_sharded",
     "sharded_simulate",
     "use_cpu_devices",
 ]
@@ -87,17 +88,26 @@ def sharded_simulate(
     Use inside ``jax.jit``. Pads B to a multiple of the device count with copies
     of row 0 and trims the result. Returns :class:`Flight` with ``float[B]`` fields.
     """
+    def one(xi):
+        return simulate(xi, conditions, aero, dt=dt, t_max=t_max, formulation=formulation, loop="while")
+
+    return map_sharded(one, x, mesh=mesh, chunk=chunk)
+
+
+def map_sharded(one: Callable, x, *, mesh: Mesh, chunk: int = DEFAULT_CHUNK) -> Flight:
+    """Traceable: apply a single-throw function ``one(x[14]) -> Flight`` to ``x: float[B, 14]``,
+    sharded over ``mesh`` (``shard_map``) and in vmapped chunks on each device (``lax.map``).
+
+    Pads B to a multiple of the device count with copies of row 0 and trims the result.
+    """
     b = x.shape[0]
     n_dev = mesh.devices.size
     pad = (-b) % n_dev
     if pad:
         x = jnp.concatenate([x, jnp.broadcast_to(x[:1], (pad, x.shape[1]))], axis=0)
 
-    def one(xi):
-        return _strip(simulate(xi, conditions, aero, dt=dt, t_max=t_max, formulation=formulation, loop="while"))
-
     def local(xl):
-        return jax.lax.map(one, xl, batch_size=min(chunk, xl.shape[0]))
+        return jax.lax.map(lambda xi: _strip(one(xi)), xl, batch_size=min(chunk, xl.shape[0]))
 
     out = jax.shard_map(
         local, mesh=mesh, in_specs=PartitionSpec("batch"), out_specs=PartitionSpec("batch"), check_vma=False

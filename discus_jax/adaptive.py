@@ -30,7 +30,7 @@ import jax.numpy as jnp
 
 from . import aero as _aero
 from .dynamics import flight_params, initial_state, inertial_rhs
-from .integrate import DEFAULT_T_MAX, Flight, _default_aero, hermite_ground_contact
+from .integrate import DEFAULT_T_MAX, Flight, _default_aero, hermite_ground_contact, landing_outputs
 from .rotations import axis_angle_matrix
 from .variables import Conditions, to_si
 
@@ -112,8 +112,8 @@ def simulate_adaptive(
         es = [axis_angle_matrix(omega, c * h) for c in _C]
 
         def g(ym, e):
-            dy, _ = f(ym.at[9:12].set(_mv(e, ym[9:12])), hvec0)
-            return dy.at[9:12].set(_mv(e.T, dy[9:12]))
+            dy, _ = f(ym.at[9:12].set(jnp.matmul(e, ym[9:12])), hvec0)
+            return dy.at[9:12].set(jnp.matmul(e.T, dy[9:12]))
 
         ks = [k1_full.at[9:12].set(0.0)]
         for i in range(1, 6):
@@ -121,11 +121,11 @@ def simulate_adaptive(
             ks.append(g(yi, es[i]))
         incr = h * sum(b * k for b, k in zip(_B, ks))
         ym1 = y + incr
-        y1 = ym1.at[9:12].set(_mv(es[5], ym1[9:12]))
+        y1 = ym1.at[9:12].set(jnp.matmul(es[5], ym1[9:12]))
         dy1, alpha1 = f(y1)
         # last stage in m-space: slow part ((H1 - H0) x n1)/I_L rotated back
         slow = dy1[9:12] - jnp.cross(hvec0, y1[9:12]) / i_l
-        k7 = dy1.at[9:12].set(_mv(es[5].T, slow))
+        k7 = dy1.at[9:12].set(jnp.matmul(es[5].T, slow))
         err = h * sum((b - bs) * k for b, bs, k in zip(_B + (0.0,), _BSTAR, ks + [k7]))
         scale = tol_abs + rtol * jnp.maximum(jnp.abs(y), jnp.abs(ym1))
         norm = jnp.max(jnp.abs(err) / scale)
@@ -167,22 +167,4 @@ def simulate_adaptive(
     t_land = jnp.where(c.landed, c.t_prev + s * c.h_prev, c.t)
     x_land = jnp.where(c.landed, point[0], c.y[0])
     y_land = jnp.where(c.landed, point[1], c.y[1])
-    half = jnp.tan(jnp.deg2rad(jnp.asarray(conditions.sector_deg, dtype)) / 2)
-    g1 = half * x_land - jnp.abs(y_land)
-    dist = jnp.sqrt(x_land**2 + y_land**2)
-    return Flight(
-        distance=jnp.where(c.landed, dist, jnp.asarray(jnp.nan, dtype)),
-        x=x_land,
-        y=y_land,
-        flight_time=t_land,
-        landed=c.landed,
-        in_sector=c.landed & (g1 > 0),
-        g1=g1,
-        max_height=-c.zmin,
-        release_aoa_deg=alpha0,
-        trajectory=None,
-    )
-
-
-def _mv(m, v):
-    return m @ v
+    return landing_outputs(conditions, c.landed, x_land, y_land, t_land, -c.zmin, alpha0)

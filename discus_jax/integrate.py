@@ -312,19 +312,24 @@ def simulate(
     t_land = jnp.where(c.landed, t_end - (1.0 - s) * h, t_end)
     x_land = jnp.where(c.landed, point[0], c.y[0])
     y_land = jnp.where(c.landed, point[1], c.y[1])
+    return landing_outputs(conditions, c.landed, x_land, y_land, t_land, -c.zmin, alpha0, traj)
+
+
+def landing_outputs(conditions: Conditions, landed, x_land, y_land, t_land, max_height, alpha0, traj=None) -> Flight:
+    """:class:`Flight` from the ground-contact point: distance (eq 17) and sector margin g1 (eqs 19-20)."""
+    dtype = jnp.result_type(x_land)
     half = jnp.tan(jnp.deg2rad(jnp.asarray(conditions.sector_deg, dtype)) / 2)
     g1 = half * x_land - jnp.abs(y_land)  # eqs (19)-(20)
     dist = jnp.sqrt(x_land**2 + y_land**2)  # eq (17), F1 = -dist
-    nan = jnp.asarray(jnp.nan, dtype)
     return Flight(
-        distance=jnp.where(c.landed, dist, nan),
+        distance=jnp.where(landed, dist, jnp.asarray(jnp.nan, dtype)),
         x=x_land,
         y=y_land,
         flight_time=t_land,
-        landed=c.landed,
-        in_sector=c.landed & (g1 > 0),
+        landed=landed,
+        in_sector=landed & (g1 > 0),
         g1=g1,
-        max_height=-c.zmin,
+        max_height=max_height,
         release_aoa_deg=alpha0,
         trajectory=traj,
     )

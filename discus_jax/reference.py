@@ -17,7 +17,7 @@ import jax.numpy as jnp
 import optimistix as optx
 
 from .dynamics import RHS, flight_params, initial_state
-from .integrate import DEFAULT_T_MAX, Flight, _default_aero
+from .integrate import DEFAULT_T_MAX, Flight, _default_aero, landing_outputs
 from .variables import Conditions, to_si
 
 __all__ = ["reference_flight"]
@@ -75,20 +75,5 @@ def reference_flight(
     y1 = sol.ys[-1]
     t1 = sol.ts[-1]
     landed = sol.result == diffrax.RESULTS.event_occurred
-    xl, yl = y1[0], y1[1]
-    half = jnp.tan(jnp.deg2rad(jnp.asarray(conditions.sector_deg, dtype)) / 2)
-    g1 = half * xl - jnp.abs(yl)
     _, alpha0 = rhs(y0, params)
-    nan = jnp.asarray(jnp.nan, dtype)
-    return Flight(
-        distance=jnp.where(landed, jnp.sqrt(xl**2 + yl**2), nan),
-        x=xl,
-        y=yl,
-        flight_time=t1,
-        landed=landed,
-        in_sector=landed & (g1 > 0),
-        g1=g1,
-        max_height=nan,
-        release_aoa_deg=alpha0,
-        trajectory=None,
-    )
+    return landing_outputs(conditions, landed, y1[0], y1[1], t1, jnp.asarray(jnp.nan, dtype), alpha0)

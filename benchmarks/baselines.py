@@ -151,22 +151,19 @@ class BodyModel:
                 cf * ct * sp - sf * st * cp,
             ]
         )
-        c = _dcm(q)  # [3, 3, B] body -> inertial
+        c = np.array(dcm(*q)).reshape(3, 3, -1)  # [3, 3, B] body -> inertial
         vb = np.einsum("jib,jb->ib", c, ve)  # C^T v_E
         pos = np.broadcast_to(self.release[:, None], (3, X.shape[0]))
         om = np.stack([xs[:, _I["p"]], xs[:, _I["q"]], xs[:, _I["r"]]])
         return np.concatenate([pos, vb, om, q], axis=0)
 
 
-def _dcm(q):
-    """Eq (15) matrix ``[m_ij]`` (body -> inertial) for ``q float[4, B]`` -> ``float[3, 3, B]``."""
-    q0, q1, q2, q3 = q
-    return np.array(
-        [
-            [q0**2 + q1**2 - q2**2 - q3**2, 2 * (q1 * q2 - q0 * q3), 2 * (q1 * q3 + q0 * q2)],
-            [2 * (q1 * q2 + q0 * q3), q0**2 - q1**2 + q2**2 - q3**2, 2 * (q2 * q3 - q0 * q1)],
-            [2 * (q1 * q3 - q0 * q2), 2 * (q2 * q3 + q0 * q1), q0**2 - q1**2 - q2**2 + q3**2],
-        ]
+def dcm(q0, q1, q2, q3):
+    """Body -> inertial direction cosines (eq 15), row by row; floats or arrays."""
+    return (
+        q0 * q0 + q1 * q1 - q2 * q2 - q3 * q3, 2 * (q1 * q2 - q0 * q3), 2 * (q1 * q3 + q0 * q2),
+        2 * (q1 * q2 + q0 * q3), q0 * q0 - q1 * q1 + q2 * q2 - q3 * q3, 2 * (q2 * q3 - q0 * q1),
+        2 * (q1 * q3 - q0 * q2), 2 * (q2 * q3 + q0 * q1), q0 * q0 - q1 * q1 - q2 * q2 + q3 * q3,
     )
 
 
@@ -174,15 +171,7 @@ def rhs_soa(y, prm, curves, model: BodyModel):
     """Eqs (5)-(15), structure of arrays: ``y float[13, B]`` -> ``dy/dt float[13, B]``."""
     _, _, _, u, v, w, p, q, r, q0, q1, q2, q3 = y
     # Direction cosines (eq 15), body -> inertial.
-    m11 = q0 * q0 + q1 * q1 - q2 * q2 - q3 * q3
-    m12 = 2 * (q1 * q2 - q0 * q3)
-    m13 = 2 * (q1 * q3 + q0 * q2)
-    m21 = 2 * (q1 * q2 + q0 * q3)
-    m22 = q0 * q0 - q1 * q1 + q2 * q2 - q3 * q3
-    m23 = 2 * (q2 * q3 - q0 * q1)
-    m31 = 2 * (q1 * q3 - q0 * q2)
-    m32 = 2 * (q2 * q3 + q0 * q1)
-    m33 = q0 * q0 - q1 * q1 - q2 * q2 + q3 * q3
+    m11, m12, m13, m21, m22, m23, m31, m32, m33 = dcm(q0, q1, q2, q3)
     wx, wy, wz = model.wind
     if wx or wy or wz:
         ur = u - (m11 * wx + m21 * wy + m31 * wz)
@@ -260,15 +249,7 @@ def _scalar_rhs_factory(x, model: BodyModel):
 
     def f(t, y):
         _, _, _, u, v, w, p, q, r, q0, q1, q2, q3 = y.tolist()
-        m11 = q0 * q0 + q1 * q1 - q2 * q2 - q3 * q3
-        m12 = 2 * (q1 * q2 - q0 * q3)
-        m13 = 2 * (q1 * q3 + q0 * q2)
-        m21 = 2 * (q1 * q2 + q0 * q3)
-        m22 = q0 * q0 - q1 * q1 + q2 * q2 - q3 * q3
-        m23 = 2 * (q2 * q3 - q0 * q1)
-        m31 = 2 * (q1 * q3 - q0 * q2)
-        m32 = 2 * (q2 * q3 + q0 * q1)
-        m33 = q0 * q0 - q1 * q1 - q2 * q2 + q3 * q3
+        m11, m12, m13, m21, m22, m23, m31, m32, m33 = dcm(q0, q1, q2, q3)
         ur = u - (m11 * wx + m21 * wy + m31 * wz)
         vr = v - (m12 * wx + m22 * wy + m32 * wz)
         wr = w - (m13 * wx + m23 * wy + m33 * wz)

@@ -46,21 +46,13 @@ from pathlib import Path  # noqa: E402
 
 import jax  # noqa: E402
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from machine import machine_info  # noqa: E402
 from discus_jax.optimize.runner import PRESETS, OptimizeConfig, Optimizer, front_metrics, run_optimization  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
 RESULTS = HERE / "results"
 TARGET_S = 300.0
-
-
-def _cpu_model():
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.lower().startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor()
 
 
 def _fmt(s):
@@ -82,10 +74,7 @@ def main(argv=None):
 
     paper = PRESETS["paper"]
     host = platform.node() or "host"
-    info = {
-        "host": host, "cpu_model": _cpu_model(), "cpu_count": os.cpu_count(), "jax": jax.__version__,
-        "devices": [str(d) for d in jax.devices()], "loadavg_start": list(os.getloadavg()),
-    }
+    info = machine_info()
     print(f"== machine: {info['host']}  {info['cpu_model']}  cores {info['cpu_count']}  jax {info['jax']}  "
           f"devices {info['devices']}  load {tuple(round(x, 2) for x in info['loadavg_start'])}", flush=True)
     res = {"machine": info, "target_s": TARGET_S}

@@ -16,6 +16,7 @@ import argparse
 import json
 import os
 import platform
+import sys
 import time
 from pathlib import Path
 
@@ -27,6 +28,8 @@ import jax  # noqa: E402
 import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from machine import machine_info  # noqa: E402
 from discus_jax.adaptive import simulate_adaptive  # noqa: E402
 from discus_jax.batch import batch_mesh, make_batch_simulator, map_sharded  # noqa: E402
 from discus_jax.reference import reference_flight  # noqa: E402
@@ -90,8 +93,7 @@ def main():
             results[sname].setdefault("adaptive", {})[label] = row
             print(f"   {label:<22} worst {row['worst_cm']:7.3f} cm  median {row['median_cm']:7.4f} cm  "
                   f"{rate:9,.0f} traj/s", flush=True)
-    meta = {"host": platform.node(), "cpu_count": os.cpu_count(), "jax": jax.__version__,
-            "devices": len(jax.devices()), "load_end": os.getloadavg(), "n_ref": args.n_ref, "batch": args.batch}
+    meta = machine_info() | {"loadavg_end": list(os.getloadavg()), "n_ref": args.n_ref, "batch": args.batch}
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps({"meta": meta, "results": results}, indent=2) + "\n")
     print(f"wrote {out}")

@@ -53,6 +53,7 @@ import numpy as np  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import baselines as B  # noqa: E402
+from machine import machine_info  # noqa: E402
 
 from discus_jax.integrate import DEFAULT_DT  # noqa: E402
 
@@ -67,47 +68,6 @@ TARGETS = {
     "gpu_traj_per_s": 20_000_000,
     "paper_study_s": 300,
 }
-
-
-def machine_info() -> dict:
-    model = None
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.lower().startswith("model name"):
-                model = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    try:
-        affinity = len(os.sched_getaffinity(0))
-    except AttributeError:
-        affinity = None
-    devs = jax.devices()
-    import importlib.metadata as md
-
-    def ver(p):
-        try:
-            return md.version(p)
-        except md.PackageNotFoundError:
-            return None
-
-    return {
-        "host": platform.node(),
-        "cpu_model": model or platform.processor(),
-        "cpu_count": os.cpu_count(),
-        "cpu_affinity": affinity,
-        "machine": platform.machine(),
-        "python": platform.python_version(),
-        "jax": jax.__version__,
-        "jaxlib": ver("jaxlib"),
-        "numpy": np.__version__,
-        "scipy": ver("scipy"),
-        "diffrax": ver("diffrax"),
-        "devices": [str(d) for d in devs],
-        "device_kind": devs[0].device_kind,
-        "platform": devs[0].platform,
-        "loadavg_start": list(os.getloadavg()),
-    }
 
 
 def rss_mib() -> float:

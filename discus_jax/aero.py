@@ -342,12 +342,14 @@ def prepare(model: AeroModel, x_si) -> Curve:
     z = _normalized_sizes(sizes_mm, dtype)
     tab = model.table
     aoa = jnp.asarray(tab.aoa_deg, dtype)
-    zg = _normalized_sizes(tab.geometry, dtype)
-    d2 = jnp.sum((zg - z) ** 2, axis=-1)
-    wts = 1.0 / (d2 + _IDW_EPS)
-    wts = wts / jnp.sum(wts)
-    rising = jnp.einsum("g,gac->ac", wts, jnp.asarray(tab.coeffs, dtype))
     stall = None
+    if model.method == "smooth" or (model.hysteresis and model.stall_deg is None):
+        # IDW weights across geometries; the blended rising curve also gives the stall angle.
+        zg = _normalized_sizes(tab.geometry, dtype)
+        d2 = jnp.sum((zg - z) ** 2, axis=-1)
+        wts = 1.0 / (d2 + _IDW_EPS)
+        wts = wts / jnp.sum(wts)
+        rising = jnp.einsum("g,gac->ac", wts, jnp.asarray(tab.coeffs, dtype))
     if model.hysteresis:
         stall = aoa[jnp.argmax(rising[:, 1])] if model.stall_deg is None else jnp.asarray(model.stall_deg, dtype)
     if model.method == "smooth":

@@ -39,9 +39,7 @@ from . import aero as _aero
 from .rotations import euler_to_quat, quat_derivative, quat_to_dcm
 from .variables import Conditions, index, longitudinal_inertia
 
-__all__ = ["FlightParams", "flight_params", "initial_state", "body_rhs", "inertial_rhs", "STATE_SIZE", "position_velocity", "symmetry_axis"]
-
-STATE_SIZE = {"body": 13, "inertial": 12}
+__all__ = ["FlightParams", "flight_params", "initial_state", "body_rhs", "inertial_rhs", "RHS"]
 
 _I = {n: index(n) for n in ("gamma", "chi", "yaw", "pitch", "roll", "p", "q", "r", "i_t", "mass", "w")}
 
@@ -146,20 +144,6 @@ def inertial_rhs(y, p: FlightParams, separated=False, h0=None):
     slow = hvec if h0 is None else hvec - h0
     dn = jnp.cross(slow, n) / p.i_l
     return jnp.concatenate([vel, dvel, m_a, dn]), alpha
-
-
-def position_velocity(y, formulation: str):
-    """Inertial position and velocity ``(float[3], float[3])`` of a state."""
-    if formulation == "body":
-        return y[0:3], quat_to_dcm(y[9:13]) @ y[3:6]
-    return y[0:3], y[3:6]
-
-
-def symmetry_axis(y, formulation: str):
-    """Unit symmetry axis z_b in the inertial frame, ``float[3]``."""
-    if formulation == "body":
-        return quat_to_dcm(y[9:13])[:, 2]
-    return y[9:12]
 
 
 RHS = {"body": body_rhs, "inertial": inertial_rhs}

@@ -18,7 +18,6 @@ __all__ = [
     "euler_to_quat",
     "quat_to_dcm",
     "quat_derivative",
-    "quat_normalize",
     "dcm_to_euler",
     "axis_angle_matrix",
 ]
@@ -85,11 +84,6 @@ def quat_derivative(q, omega):
         ],
         axis=-1,
     )
-
-
-def quat_normalize(q):
-    """Project onto the unit sphere (used between RK4 steps against drift)."""
-    return q / jnp.linalg.norm(q, axis=-1, keepdims=True)
 
 
 def dcm_to_euler(m):

@@ -579,3 +579,20 @@ def test_hysteresis_changes_only_stalling_throws():
             assert not reaches, (i, np.max(np.abs(aoa)), stall)
             for f in FIELDS:
                 np.testing.assert_array_equal(getattr(hyst, f)[i], getattr(plain, f)[i], err_msg=f)
+
+
+def test_euler_quaternion_dcm_round_trip():
+    """Eqs (1)-(4) then the DCM of eq (15) give back the Euler angles, and the DCM is a rotation."""
+    from discus_jax.rotations import dcm_to_euler, euler_to_quat, quat_to_dcm
+
+    rng = np.random.default_rng(5)
+    yaw = rng.uniform(-3.0, 3.0, 50)
+    pitch = rng.uniform(-1.5, 1.5, 50)
+    roll = rng.uniform(-3.0, 3.0, 50)
+    q = euler_to_quat(jnp.asarray(yaw), jnp.asarray(pitch), jnp.asarray(roll))
+    np.testing.assert_allclose(np.linalg.norm(np.asarray(q), axis=-1), 1.0, atol=1e-14)
+    m = quat_to_dcm(q)
+    np.testing.assert_allclose(np.asarray(m @ jnp.swapaxes(m, -1, -2)), np.broadcast_to(np.eye(3), (50, 3, 3)), atol=1e-13)
+    back = dcm_to_euler(m)
+    for a, b in zip(back, (yaw, pitch, roll)):
+        np.testing.assert_allclose(np.asarray(a), b, atol=1e-12)

@@ -35,7 +35,7 @@ from discus_jax.batch import batch_mesh, make_batch_simulator, map_sharded  # no
 from discus_jax.reference import reference_flight  # noqa: E402
 from discus_jax.variables import GA_HIGH, GA_LOW, MC_HALF_WIDTH, SWEET_SPOT  # noqa: E402
 
-STEPS = {"inertial": (0.0025, 0.005, 0.01, 0.02), "body": (0.001, 0.002, 0.004)}
+STEPS = {"inertial": ("auto", 0.0025, 0.005, 0.01, 0.02), "body": (0.001, 0.002, 0.004)}
 #: Experimental per-throw adaptive integrator (discus_jax.adaptive): (label, rtol, atol).
 ADAPTIVE = (("adaptive rtol 1e-6", 1e-6, (1e-4, 1e-4, 1e-6, 1e-5)), ("adaptive rtol 1e-7", 1e-7, (1e-5, 1e-5, 1e-7, 1e-6)))
 
@@ -76,7 +76,8 @@ def main():
                 rate = args.batch / (time.perf_counter() - t)
                 row = {"worst_cm": 100 * float(err.max()), "median_cm": 100 * float(np.median(err)), "traj_per_s": rate}
                 results.setdefault(sname, {}).setdefault(form, {})[str(dt)] = row
-                print(f"   {form:<9} dt {dt * 1e3:5.2f} ms  worst {row['worst_cm']:7.3f} cm  median "
+                label = "auto    " if dt == "auto" else f"{dt * 1e3:5.2f} ms"
+                print(f"   {form:<9} dt {label}  worst {row['worst_cm']:7.3f} cm  median "
                       f"{row['median_cm']:7.4f} cm  {rate:9,.0f} traj/s", flush=True)
         mesh = batch_mesh()
         for label, rtol, atol in ADAPTIVE:

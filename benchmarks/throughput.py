@@ -70,6 +70,19 @@ TARGETS = {
 }
 
 
+#: Benchmarked variants: name -> (formulation, dt). "inertial" is the batch default (the
+#: per-throw step rule, integrate.StepRule); "inertial-2.5ms" its fixed-step counterpart.
+VARIANTS = {
+    "inertial": ("inertial", "auto"),
+    "inertial-2.5ms": ("inertial", DEFAULT_DT["inertial"]),
+    "body": ("body", DEFAULT_DT["body"]),
+}
+
+
+def _dt_label(dt) -> str:
+    return dt if isinstance(dt, str) else f"{dt:.4f}"
+
+
 def rss_mib() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0  # Linux: KiB
 
@@ -120,7 +133,8 @@ def main(argv=None):
     ap.add_argument("--budget-s", type=float, default=None,
                     help="skip a JAX batch size whose estimated call time exceeds this (default 240 s; 15 s --quick); 0: never skip")
     ap.add_argument("--chunk", type=int, default=None, help="throws per vmapped chunk (default: package default on CPU, whole batch on GPU)")
-    ap.add_argument("--formulations", default="inertial,body")
+    ap.add_argument("--formulations", default="inertial,inertial-2.5ms,body",
+                    help=f"comma-separated variants: {', '.join(VARIANTS)}")
     a = ap.parse_args(argv)
 
     quick = a.quick
@@ -132,6 +146,9 @@ def main(argv=None):
     numpy_sizes = [n for n in numpy_sizes if n <= max(max_batch, n_ref // 2)] or [n_ref // 2]
     n_scipy = 20 if quick else n_ref
     forms = [f.strip() for f in a.formulations.split(",") if f.strip()]
+    for f in forms:
+        if f not in VARIANTS:
+            ap.error(f"--formulations: {f!r} is not one of {', '.join(VARIANTS)}")
     host = platform.node() or "host"
     out_path = a.out or RESULTS / (f"throughput_{host}_quick.json" if quick else f"throughput_{host}.json")
 
@@ -152,7 +169,7 @@ def main(argv=None):
     res: dict = {"machine": info, "config": {
         "quick": quick, "sizes": sizes, "budget_s": budget, "chunk": chunk, "n_ref": n_ref,
         "numpy_sizes": numpy_sizes, "n_scipy": n_scipy, "dtype": "float32",
-        "dt": {f: DEFAULT_DT[f] for f in forms}, "numpy_dt": B.RK4_DT,
+        "dt": {f: VARIANTS[f][1] for f in forms}, "numpy_dt": B.RK4_DT,
         "scipy": {"method": "RK45", "rtol": B.SCIPY_RTOL, "atol": B.SCIPY_ATOL},
         "release_sets": {"sweet": "SWEET_SPOT + U(-1,1) * MC_HALF_WIDTH, seed 0", "ga": "U(GA_LOW, GA_HIGH), seed 1"},
         "reference": "diffrax Dopri8 float64 rtol=atol=1e-11 (discus_jax.reference.reference_flight)",
@@ -170,49 +187,54 @@ def main(argv=None):
     # ---- JAX ---------------------------------------------------------------------------
     res["jax"] = {}
     print("\n== JAX float32 batch simulator (make_batch_simulator)")
-    print(f"  {'formulation':<10} {'dt':>6} {'batch':>9} {'set':>6} {'traj/s':>12} {'call s':>8} {'compile s':>9} {'peak RSS MiB':>12}")
+    print(f"  {'variant':<13} {'dt':>6} {'batch':>9} {'set':>6} {'traj/s':>12} {'call s':>8} {'compile s':>9} {'peak RSS MiB':>12}")
     for form in forms:
-        kw = dict(formulation=form, dtype=jax.numpy.float32)
+        kw = dict(formulation=VARIANTS[form][0], dt=VARIANTS[form][1], dtype=jax.numpy.float32)
+        dt_txt = _dt_label(VARIANTS[form][1])
         if chunk:
             kw["chunk"] = chunk
-        entry = {"dt": DEFAULT_DT[form], "sizes": {}, "max_err_m": {}, "landing_mismatch": {}}
+        entry = {"formulation": VARIANTS[form][0], "dt": VARIANTS[form][1], "sizes": {}, "max_err_m": {}, "landing_mismatch": {}}
         res["jax"][form] = entry
-        est_rate = None
+        est_rate = {}  # per release set, from the previous batch size
         err_done = False
         for n in sizes:
             rec = {}
             entry["sizes"][str(n)] = rec
-            if budget > 0 and est_rate and n / est_rate > budget:
-                rec["skipped"] = f"estimated {n / est_rate:.0f} s per call > budget {budget:g} s"
-                print(f"  {form:<10} {DEFAULT_DT[form]:6.3f} {n:9d}  skipped ({rec['skipped']})", flush=True)
+            todo = [s_ for s_ in ("sweet", "ga") if not (budget > 0 and s_ in est_rate and n / est_rate[s_] > budget)]
+            for s_ in ("sweet", "ga"):
+                if s_ not in todo:
+                    rec[s_] = {"skipped": f"estimated {n / est_rate[s_]:.0f} s per call > budget {budget:g} s"}
+                    print(f"  {form:<13} {dt_txt:>6} {n:9d} {s_:>6}  skipped ({rec[s_]['skipped']})", flush=True)
+            if not todo:
+                rec["skipped"] = "all sets over budget"
                 continue
             sim = make_batch_simulator(**kw) if not gpu or a.chunk else make_batch_simulator(**kw, chunk=max(1, n // len(jax.devices())))
-            Xa = sets["sweet"][:n]
-            t0 = time.perf_counter()
-            fl = _block(sim(Xa))
-            t_first = time.perf_counter() - t0
-            t0 = time.perf_counter()
-            fl = _block(sim(Xa))
-            t_second = time.perf_counter() - t0
-            dists = {"sweet": np.asarray(fl.distance)}
-            med, ts, _ = time_calls(lambda X: _block(sim(X)), Xa, first=t_second)
-            rec["compile_s"] = max(0.0, t_first - t_second)
-            rec["first_call_s"] = t_first
-            for sname in ("sweet", "ga"):
-                if sname == "ga":
-                    Xg = sets["ga"][:n]
-                    med, ts, flg = time_calls(lambda X: _block(sim(X)), Xg)
-                    dists["ga"] = np.asarray(flg.distance)
+            dists = {}
+            for k, sname in enumerate(todo):
+                Xs = sets[sname][:n]
+                if k == 0:  # compile time on the first set measured at this size
+                    t0 = time.perf_counter()
+                    _block(sim(Xs))
+                    t_first = time.perf_counter() - t0
+                    t0 = time.perf_counter()
+                    fl = _block(sim(Xs))
+                    t_second = time.perf_counter() - t0
+                    med, ts, _ = time_calls(lambda X: _block(sim(X)), Xs, first=t_second)
+                    rec["compile_s"] = max(0.0, t_first - t_second)
+                    rec["first_call_s"] = t_first
+                else:
+                    med, ts, fl = time_calls(lambda X: _block(sim(X)), Xs)
+                dists[sname] = np.asarray(fl.distance)
                 rate = n / med
+                est_rate[sname] = rate
                 rec[sname] = {"traj_per_s": rate, "call_s": med, "calls_s": ts,
                               "not_landed": int(np.sum(~np.isfinite(dists[sname])))}
-                comp = f"{rec['compile_s']:9.2f}" if sname == "sweet" else " " * 9
-                print(f"  {form:<10} {DEFAULT_DT[form]:6.3f} {n:9d} {sname:>6} {fmt_rate(rate)} {med:8.3f} "
+                comp = f"{rec['compile_s']:9.2f}" if k == 0 else " " * 9
+                print(f"  {form:<13} {dt_txt:>6} {n:9d} {sname:>6} {fmt_rate(rate)} {med:8.3f} "
                       f"{comp} {rss_mib():12.0f}", flush=True)
             rec["peak_rss_mib"] = rss_mib()
             rec["device_memory"] = device_memory()
-            est_rate = min(rec["sweet"]["traj_per_s"], rec["ga"]["traj_per_s"])
-            if not err_done and n >= half:
+            if not err_done and n >= half and len(dists) == 2:
                 for sname in ("sweet", "ga"):
                     e, mm = max_err(dists[sname][:half], ref_by_set[sname])
                     entry["max_err_m"][sname] = e
@@ -221,10 +243,12 @@ def main(argv=None):
                 entry["err_from_batch"] = n
                 err_done = True
             del sim
-        rates = [r[s]["traj_per_s"] for r in entry["sizes"].values() if "skipped" not in r for s in ("sweet", "ga")]
+        rates = [r[s]["traj_per_s"] for r in entry["sizes"].values() for s in ("sweet", "ga")
+                 if s in r and "traj_per_s" in r[s]]
         entry["best_traj_per_s"] = max(rates) if rates else None
-        big = [int(k) for k, r in entry["sizes"].items() if "skipped" not in r]
-        entry["largest_batch"] = max(big) if big else None
+        big = [int(k) for k, r in entry["sizes"].items()
+               if all(s in r and "traj_per_s" in r[s] for s in ("sweet", "ga"))]
+        entry["largest_batch"] = max(big) if big else None  # largest size measured on both sets
         if not err_done:
             print(f"  (no batch >= {half}: errors for {form} not computed)")
 
@@ -271,7 +295,7 @@ def main(argv=None):
     for name, e in [(f"jax {f} f32" , res["jax"][f]["max_err_m"]) for f in forms] + [
         ("numpy RK4 f64", res["numpy"]["max_err_m"]), ("scipy RK45 f64", res["scipy"]["max_err_m"])]:
         if e:
-            print(f"  {name:<16} sweet {e['sweet'] * 100:8.4f} cm   ga {e['ga'] * 100:8.4f} cm   "
+            print(f"  {name:<20} sweet {e['sweet'] * 100:8.4f} cm   ga {e['ga'] * 100:8.4f} cm   "
                   f"{'<= 1 cm' if e['all'] <= TOL_M else '> 1 cm !'}")
     mism = {f"jax_{f}": res["jax"][f]["landing_mismatch"] for f in forms}
     mism.update(numpy=res["numpy"]["landing_mismatch"], scipy=res["scipy"]["landing_mismatch"])
@@ -290,7 +314,7 @@ def main(argv=None):
             vn = jr / res["numpy"]["traj_per_s"][sname]
             vs = jr / res["scipy"]["traj_per_s"][sname]
             res["ratios"][f"{f}/{sname}"] = {"jax_batch": lb, "jax_traj_per_s": jr, "vs_numpy": vn, "vs_scipy": vs}
-            print(f"  {f:<9} {sname:>6} batch {lb:8d}: {fmt_rate(jr)} traj/s   x{vn:8.1f} NumPy   x{vs:10.0f} SciPy")
+            print(f"  {f:<14} {sname:>6} batch {lb:8d}: {fmt_rate(jr)} traj/s   x{vn:8.1f} NumPy   x{vs:10.0f} SciPy")
 
     print("\n== targets (2-core CPU, float32, <= 1 cm)")
     res["target_check"] = {}
@@ -304,7 +328,7 @@ def main(argv=None):
                "traj_per_s_ok": best >= TARGETS["cpu_traj_per_s"], "accuracy_ok": bool(e <= TOL_M),
                "vs_numpy_ok": bool(vn >= TARGETS["vs_numpy"]), "vs_scipy_ok": bool(vs >= TARGETS["vs_scipy"])}
         res["target_check"][f] = chk
-        print(f"  {f:<9} best {best:12,.0f} traj/s (target {TARGETS['cpu_traj_per_s']:,}) "
+        print(f"  {f:<14} best {best:12,.0f} traj/s (target {TARGETS['cpu_traj_per_s']:,}) "
               f"{'ok' if chk['traj_per_s_ok'] else 'MISSED'};  err {e * 100:.3f} cm {'ok' if chk['accuracy_ok'] else 'MISSED'};  "
               f"x{vn:.1f} NumPy (>= {TARGETS['vs_numpy']}) {'ok' if chk['vs_numpy_ok'] else 'MISSED'};  "
               f"x{vs:,.0f} SciPy (>= {TARGETS['vs_scipy']:,}) {'ok' if chk['vs_scipy_ok'] else 'MISSED'}")

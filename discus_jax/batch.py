@@ -27,8 +27,8 @@ import numpy as np
 from jax.sharding import Mesh, PartitionSpec
 
 from . import aero as _aero
-from .integrate import DEFAULT_T_MAX, Flight, simulate
-from .variables import Conditions
+from .integrate import AUTO_STEP, DEFAULT_T_MAX, Flight, StepRule, simulate, step_for
+from .variables import Conditions, to_si
 
 __all__ = [
     "DEFAULT_CHUNK",
@@ -79,7 +79,7 @@ def sharded_simulate(
     *,
     mesh: Mesh,
     chunk: int = DEFAULT_CHUNK,
-    dt: float | None = None,
+    dt: float | str | StepRule | None = None,
     t_max: float = DEFAULT_T_MAX,
     formulation: str = "inertial",
 ) -> Flight:
@@ -87,18 +87,30 @@ def sharded_simulate(
 
     Use inside ``jax.jit``. Pads B to a multiple of the device count with copies
     of row 0 and trims the result. Returns :class:`Flight` with ``float[B]`` fields.
+    With the per-throw step (``dt="auto"``, the ``inertial`` default) each device
+    sorts its throws by step before chunking, so that a chunk's while loop is not
+    held up by one small-step throw among large-step ones.
     """
+    if dt is None and formulation == "inertial":
+        dt = "auto"
+    rule = AUTO_STEP if dt == "auto" else dt if isinstance(dt, StepRule) else None
+
     def one(xi):
         return simulate(xi, conditions, aero, dt=dt, t_max=t_max, formulation=formulation, loop="while")
 
-    return map_sharded(one, x, mesh=mesh, chunk=chunk)
+    key = None if rule is None else (lambda xi: step_for(to_si(xi), conditions, rule))
+    return map_sharded(one, x, mesh=mesh, chunk=chunk, sort_key=key)
 
 
-def map_sharded(one: Callable, x, *, mesh: Mesh, chunk: int = DEFAULT_CHUNK) -> Flight:
+def map_sharded(
+    one: Callable, x, *, mesh: Mesh, chunk: int = DEFAULT_CHUNK, sort_key: Callable | None = None
+) -> Flight:
     """Traceable: apply a single-throw function ``one(x[14]) -> Flight`` to ``x: float[B, 14]``,
     sharded over ``mesh`` (``shard_map``) and in vmapped chunks on each device (``lax.map``).
 
     Pads B to a multiple of the device count with copies of row 0 and trims the result.
+    ``sort_key(x[14]) -> scalar``, if given, orders each device's throws (ascending)
+    before chunking, e.g. by expected cost; results come back in the input order.
     """
     b = x.shape[0]
     n_dev = mesh.devices.size
@@ -107,7 +119,14 @@ def map_sharded(one: Callable, x, *, mesh: Mesh, chunk: int = DEFAULT_CHUNK) -> 
         x = jnp.concatenate([x, jnp.broadcast_to(x[:1], (pad, x.shape[1]))], axis=0)
 
     def local(xl):
-        return jax.lax.map(lambda xi: _strip(one(xi)), xl, batch_size=min(chunk, xl.shape[0]))
+        if sort_key is not None:
+            perm = jnp.argsort(jax.vmap(sort_key)(xl), stable=True)
+            xl = xl[perm]
+        out = jax.lax.map(lambda xi: _strip(one(xi)), xl, batch_size=min(chunk, xl.shape[0]))
+        if sort_key is not None:
+            inv = jnp.zeros_like(perm).at[perm].set(jnp.arange(perm.shape[0], dtype=perm.dtype))
+            out = jax.tree_util.tree_map(lambda a: a[inv], out)
+        return out
 
     out = jax.shard_map(
         local, mesh=mesh, in_specs=PartitionSpec("batch"), out_specs=PartitionSpec("batch"), check_vma=False
@@ -121,7 +140,7 @@ def make_batch_simulator(
     conditions: Conditions = Conditions(),
     aero: _aero.AeroModel | None = None,
     *,
-    dt: float | None = None,
+    dt: float | str | None = None,
     t_max: float = DEFAULT_T_MAX,
     formulation: str = "inertial",
     dtype=jnp.float32,

@@ -30,6 +30,10 @@ def _finite(s: str) -> float:
         raise argparse.ArgumentTypeError(f"{s!r} is not a number") from None
 
 
+def _step(s: str):
+    return "auto" if s.strip().lower() == "auto" else _finite(s)
+
+
 def add_design_flags(p: argparse.ArgumentParser, defaults=V.SWEET_SPOT):
     """One flag per Table 1 variable (default: the seed's sweet spot, Table 2)."""
     g = p.add_argument_group("design variables (Table 1 units; default: the seed's sweet spot, Table 2)")
@@ -75,7 +79,9 @@ def add_integrator_flags(p: argparse.ArgumentParser, default_formulation="body")
     g = p.add_argument_group("integrator")
     g.add_argument("--formulation", choices=("body", "inertial"), default=default_formulation,
                    help=f"body: the paper's body-frame eqs 5-15; inertial: spin-phase-free, larger steps (default {default_formulation})")
-    g.add_argument("--dt", type=_finite, default=None, help="RK4 step [s] (default per formulation: body 0.002, inertial 0.0025)")
+    g.add_argument("--dt", type=_step, default=None,
+                   help="RK4 step [s], or 'auto' (inertial only: a per-throw step of 2.5-20 ms set at release); "
+                        "default body 0.002, inertial auto")
     g.add_argument("--t-max", type=_finite, default=DEFAULT_T_MAX, help=f"maximum flight time [s] (default {DEFAULT_T_MAX:g})")
 
 
@@ -114,9 +120,14 @@ def aero_from_args(args):
 def integrator_from_args(args):
     from .integrate import DEFAULT_DT
 
-    dt = DEFAULT_DT[args.formulation] if args.dt is None else float(args.dt)
-    if not (math.isfinite(dt) and 0 < dt <= 0.1):
-        raise InputError(f"--dt = {dt:g} s: valid range is (0, 0.1] s")
+    dt = args.dt
+    if dt is None:
+        dt = "auto" if args.formulation == "inertial" else DEFAULT_DT[args.formulation]
+    if dt == "auto":
+        if args.formulation != "inertial":
+            raise InputError(f"--dt auto: valid only with --formulation inertial, not {args.formulation}")
+    elif not (math.isfinite(dt) and 0 < dt <= 0.1):
+        raise InputError(f"--dt = {dt:g} s: valid range is (0, 0.1] s, or 'auto' with --formulation inertial")
     if not (math.isfinite(args.t_max) and 0 < args.t_max <= 120):
         raise InputError(f"--t-max = {args.t_max:g} s: valid range is (0, 120] s")
     return dict(dt=dt, t_max=float(args.t_max), formulation=args.formulation)
@@ -178,7 +189,14 @@ def cmd_simulate(args) -> int:
         print(f"flight time   {out['flight_time_s']:.3f} s")
         print(f"max height    {out['max_height_m']:.2f} m")
         print(f"release AoA   {out['release_aoa_deg']:.2f} deg")
-        print(f"model         {integ['formulation']} RK4, dt {integ['dt'] * 1e3:g} ms; aero "
+        if integ["dt"] == "auto":
+            from .integrate import step_for
+
+            h_ms = float(step_for(V.to_si(jnp.asarray(x)), cond)) * 1e3
+            step_txt = f"dt auto ({h_ms:g} ms for this throw)"
+        else:
+            step_txt = f"dt {integ['dt'] * 1e3:g} ms"
+        print(f"model         {integ['formulation']} RK4, {step_txt}; aero "
               f"{'off (vacuum)' if args.no_aero else Path(model.table.source).name + ' / ' + model.method}"
               f"{' + hysteresis' if args.hysteresis else ''}")
     if plot is not None:

@@ -39,14 +39,61 @@ import jax.numpy as jnp
 from . import aero as _aero
 from .dynamics import RHS, flight_params, initial_state
 from .rotations import axis_angle_matrix
-from .variables import Conditions, to_si
+from .variables import Conditions, index, to_si
 
-__all__ = ["Flight", "Trajectory", "simulate", "DEFAULT_DT", "DEFAULT_T_MAX", "hermite_ground_contact"]
+__all__ = [
+    "Flight",
+    "Trajectory",
+    "StepRule",
+    "AUTO_STEP",
+    "simulate",
+    "step_for",
+    "DEFAULT_DT",
+    "DEFAULT_T_MAX",
+    "hermite_ground_contact",
+]
 
-#: Default step per formulation [s]; each meets |distance error| <= 1 cm against the
+#: Fixed step per formulation [s]; each meets |distance error| <= 1 cm against the
 #: adaptive diffrax reference over 200 random GA-range releases (README, tests).
+#: ``simulate(dt=None)`` uses it for ``body``; ``inertial`` defaults to ``"auto"``.
 DEFAULT_DT = {"body": 0.002, "inertial": 0.0025}
 DEFAULT_T_MAX = 12.0
+
+
+class StepRule(NamedTuple):
+    """Per-throw step of the ``inertial`` formulation (``dt="auto"``), set at release.
+
+    With the spin phase gone and the torque-free coning taken exactly (Lawson RK4),
+    what limits the step is how fast the symmetry axis n turns relative to the
+    velocity, since CD, CL and CM follow the AoA. Two rates set it (rad/s):
+
+    * the wobble, the transverse rate at release ``ω⊥ = sqrt(P² + Q²)``;
+    * the gyroscopic precession under the aerodynamic moment,
+      ``M_ref / (I_T |R|)`` with ``M_ref = ½ ρ V² S w cm_ref`` at the release speed
+      (large for a slowly spinning discus, which the moment tumbles).
+
+    With ``ω_eff`` their sum, the rule takes the largest step of the ladder
+    ``h_min · 2^k <= h_max`` with ``ω_eff · h <= turn_rad``. ``cm_ref = 0.2`` is
+    about the largest CM of the shipped table (near stall), so for the seed's
+    conditions M_ref ≈ 0.39 N m. With the defaults: 20 ms for the sweet spot and
+    most of its Monte-Carlo neighbours (R ≈ 39 rad/s, ω⊥ <= 0.9 rad/s; the rest
+    10 ms), 2.5-5 ms for strongly wobbling or slowly spinning throws.
+
+    ``turn_rad`` and ``cm_ref`` are calibrated, not derived, on three sets of
+    release (200 + 200 + 400 in the GA box, float32): every throw stays within the
+    fixed 2.5 ms step's own worst error (< 0.62 cm) of the diffrax reference,
+    while ``turn_rad = 0.06`` or ``cm_ref = 0.15`` reach 0.94 cm and ``cm_ref = 0``
+    3.9 cm (slowly spinning throws). A fourth, fresh set checks it
+    (``tests/test_reference.py``, ``benchmarks/step_size.py``).
+    """
+
+    h_min: float = 0.0025
+    h_max: float = 0.02
+    turn_rad: float = 0.05
+    cm_ref: float = 0.2
+
+
+AUTO_STEP = StepRule()
 
 
 class Trajectory(NamedTuple):
@@ -183,13 +230,39 @@ def _lawson_rk4(f, y, k1, h, i_l):
     return (h / 6) * (k1 + 2 * k2 + 2 * k3 + k4), e_full
 
 
+def step_for(x_si, conditions: Conditions = Conditions(), rule: StepRule = AUTO_STEP):
+    """The :class:`StepRule` step [s] of one throw from its SI design vector ``x_si: float[14]``.
+
+    Piecewise constant in the design: its derivative is zero, so gradients of the
+    distance do not see the step choice.
+    """
+    dtype = x_si.dtype
+    wperp = jnp.sqrt(x_si[index("p")] ** 2 + x_si[index("q")] ** 2)
+    w = x_si[index("w")]
+    m_ref = 0.5 * conditions.rho * conditions.speed**2 * (jnp.pi * 0.25 * w * w) * w * rule.cm_ref
+    spin_h = x_si[index("i_t")] * jnp.abs(x_si[index("r")])
+    w_eff = wperp + m_ref / jnp.maximum(spin_h, 1e-9)
+    h = jnp.asarray(rule.h_min, dtype)
+    for _ in range(int(round(math.log2(rule.h_max / rule.h_min)))):
+        h = jnp.where(w_eff * (2 * h) <= rule.turn_rad, 2 * h, h)
+    return h
+
+
 def _check_static(formulation, loop, dt, t_max):
     if formulation not in RHS:
         raise ValueError(f"formulation = {formulation!r}: valid values are {', '.join(RHS)}")
     if loop not in ("scan", "while"):
         raise ValueError(f"loop = {loop!r}: valid values are 'scan', 'while'")
-    if not (isinstance(dt, (int, float)) and 0 < dt <= 0.1):
-        raise ValueError(f"dt = {dt!r} s: valid range is (0, 0.1] s")
+    if isinstance(dt, StepRule):
+        if formulation != "inertial":
+            raise ValueError(f"dt = 'auto' (a per-throw step rule) needs formulation 'inertial', not {formulation!r}")
+        if not (0 < dt.h_min <= dt.h_max <= 0.1 and dt.turn_rad > 0 and dt.cm_ref >= 0):
+            raise ValueError(f"step rule {dt}: need 0 < h_min <= h_max <= 0.1 s, turn_rad > 0, cm_ref >= 0")
+        r = math.log2(dt.h_max / dt.h_min)
+        if abs(r - round(r)) > 1e-9:
+            raise ValueError(f"step rule {dt}: h_max / h_min must be a power of 2")
+    elif not (isinstance(dt, (int, float)) and 0 < dt <= 0.1):
+        raise ValueError(f"dt = {dt!r} s: valid values are a step in (0, 0.1] s or 'auto'")
     if not (isinstance(t_max, (int, float)) and 0 < t_max <= 120):
         raise ValueError(f"t_max = {t_max!r} s: valid range is (0, 120] s")
 
@@ -204,7 +277,7 @@ def simulate(
     conditions: Conditions = Conditions(),
     aero: _aero.AeroModel | None = None,
     *,
-    dt: float | None = None,
+    dt: float | str | StepRule | None = None,
     t_max: float = DEFAULT_T_MAX,
     formulation: str = "body",
     loop: str = "scan",
@@ -217,7 +290,9 @@ def simulate(
             order :data:`discus_jax.variables.NAMES`. Its dtype sets the precision.
         conditions: fixed conditions (release speed and point, air, wind, sector).
         aero: aerodynamic model; default the shipped table with smooth interpolation.
-        dt: RK4 step [s] (static); default :data:`DEFAULT_DT` of the formulation.
+        dt: RK4 step [s] (static), or ``"auto"`` / a :class:`StepRule` (``inertial``
+            only): a per-throw step chosen at release. Default: ``"auto"`` for
+            ``inertial``, :data:`DEFAULT_DT` (2 ms) for ``body``.
         t_max: give up after this flight time [s] (static).
         formulation: ``"body"`` (paper, eqs 5-15) or ``"inertial"`` (spin-phase free).
         loop: ``"scan"`` (reverse-differentiable, records) or ``"while"`` (early exit).
@@ -229,7 +304,11 @@ def simulate(
     if aero is None:
         aero = _default_aero()
     if dt is None:
-        dt = DEFAULT_DT[formulation]
+        dt = "auto" if formulation == "inertial" else DEFAULT_DT[formulation]
+    if isinstance(dt, str):
+        if dt != "auto":
+            raise ValueError(f"dt = {dt!r}: valid values are a step in (0, 0.1] s or 'auto'")
+        dt = AUTO_STEP
     _check_static(formulation, loop, dt, t_max)
     if record and loop != "scan":
         raise ValueError("record=True needs loop='scan'")
@@ -241,8 +320,13 @@ def simulate(
     params = flight_params(x_si, conditions, aero)
     rhs = RHS[formulation]
     hysteresis = aero.enabled and aero.hysteresis
-    h = jnp.asarray(dt, dtype)
-    n_steps = int(math.ceil(t_max / dt))
+    if isinstance(dt, StepRule):
+        h = step_for(x_si, conditions, dt)
+        n_steps = int(math.ceil(t_max / dt.h_min))  # static bound (scan length)
+        max_steps = jnp.ceil(t_max / h - 1e-4).astype(jnp.int32)  # this throw's bound
+    else:
+        h = jnp.asarray(dt, dtype)
+        n_steps = max_steps = int(math.ceil(t_max / dt))
 
     def f(y, sep):
         return rhs(y, params, sep)
@@ -293,12 +377,13 @@ def simulate(
 
     traj = None
     if loop == "while":
-        c = jax.lax.while_loop(lambda c: (~c.landed) & (c.step < n_steps), advance, c0)
+        c = jax.lax.while_loop(lambda c: (~c.landed) & (c.step < max_steps), advance, c0)
     else:
 
         def body(c, _):
-            c = jax.lax.cond(c.landed, lambda c: c, advance, c)
-            return c, ((c.y, ~c.landed) if record else None)
+            live = ~(c.landed | (c.step >= max_steps))
+            c = jax.lax.cond(live, advance, lambda c: c, c)
+            return c, ((c.y, live & ~c.landed) if record else None)
 
         c, rec = jax.lax.scan(body, c0, None, length=n_steps)
         if record:

@@ -128,7 +128,7 @@ def make_robust_evaluator(
     sampler: str = "mc",
     crn: bool = False,
     sobol_seed: int = 0,
-    dt: float | None = None,
+    dt: float | str | None = None,
     t_max: float = DEFAULT_T_MAX,
     formulation: str = "inertial",
     devices=None,

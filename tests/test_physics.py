@@ -596,3 +596,43 @@ def test_euler_quaternion_dcm_round_trip():
     back = dcm_to_euler(m)
     for a, b in zip(back, (yaw, pitch, roll)):
         np.testing.assert_allclose(np.asarray(a), b, atol=1e-12)
+
+
+def test_step_rule_ladder():
+    """dt="auto": the largest step h_min 2^k <= h_max with (ω⊥ + M_ref / (I_T R)) h <= turn_rad."""
+    rule = integrate.AUTO_STEP
+    cond = Conditions()
+    rev = 2 * np.pi
+    r = 6.0  # rev/s
+    xs = V.to_si(jnp.asarray(V.design(r=r)))
+    w = float(xs[V.index("w")])
+    m_ref = 0.5 * cond.rho * cond.speed**2 * np.pi * w**2 / 4 * w * rule.cm_ref
+    prec = m_ref / (float(xs[V.index("i_t")]) * r * rev)
+    for h_want in (0.02, 0.01, 0.005):
+        for side, expect in ((-1, h_want), (1, h_want / 2)):  # just inside / outside its threshold
+            wperp = rule.turn_rad / h_want - prec + side * 1e-3
+            x = V.design(r=r, p=wperp / rev / np.sqrt(2), q=-wperp / rev / np.sqrt(2))
+            h = float(integrate.step_for(V.to_si(jnp.asarray(x)), cond, rule))
+            assert h == pytest.approx(expect), (h_want, side, wperp, h)
+    slow = V.design(r=0.5, p=0.0, q=0.0)  # a slowly spinning discus tumbles: smallest step
+    assert float(integrate.step_for(V.to_si(jnp.asarray(slow)), cond, rule)) == pytest.approx(rule.h_min)
+    with pytest.raises(ValueError, match="needs formulation 'inertial'"):
+        integrate.simulate(V.SWEET_SPOT, formulation="body", dt="auto")
+    with pytest.raises(ValueError, match="valid values"):
+        integrate.simulate(V.SWEET_SPOT, formulation="inertial", dt="fast")
+    with pytest.raises(ValueError, match="power of 2"):
+        integrate.simulate(V.SWEET_SPOT, formulation="inertial", dt=integrate.StepRule(0.003, 0.02, 0.04))
+
+
+def test_auto_step_respects_t_max_and_records():
+    """A per-throw step keeps 'not landed by t_max' exact, in both loop drivers."""
+    x = jnp.asarray(V.SWEET_SPOT)
+    for loop in ("scan", "while"):
+        fl = integrate.simulate(x, formulation="inertial", dt="auto", t_max=1.0, loop=loop)
+        assert not bool(fl.landed) and np.isnan(float(fl.distance))
+        assert float(fl.flight_time) == pytest.approx(1.0, abs=1e-9)
+    fl = integrate.simulate(x, formulation="inertial", dt="auto", record=True)
+    tr = fl.trajectory
+    assert float(tr.t[1] - tr.t[0]) == pytest.approx(integrate.AUTO_STEP.h_max)
+    n_valid = int(np.sum(np.asarray(tr.valid)))
+    assert abs(n_valid * integrate.AUTO_STEP.h_max - float(fl.flight_time)) < integrate.AUTO_STEP.h_max

@@ -81,3 +81,38 @@ def test_default_dt_within_1cm_of_reference(releases, ref, form, dtype):
 def test_inertial_half_default_dt_within_1cm_of_reference(releases, ref):
     err = _compare(releases, ref, "inertial", jnp.float64, DT["inertial"] / 2)
     assert np.max(err) <= TOL
+
+
+@pytest.fixture(scope="module")
+def sweet_releases():
+    """The sweet spot perturbed within the Table 1 MC ranges: the robust optimizer's late-run load."""
+    rng = np.random.default_rng(SEED + 1)
+    return variables.SWEET_SPOT + rng.uniform(-1, 1, size=(100, variables.N_VARS)) * variables.MC_HALF_WIDTH
+
+
+@pytest.fixture(scope="module")
+def sweet_ref(sweet_releases):
+    f = jax.jit(lambda x: reference.reference_flight(x).distance)
+    return np.array([float(f(jnp.asarray(x, jnp.float64))) for x in sweet_releases])
+
+
+@pytest.mark.parametrize("dtype", [jnp.float64, jnp.float32])
+def test_auto_step_within_1cm_of_reference(releases, ref, sweet_releases, sweet_ref, dtype):
+    """The per-throw step rule (dt="auto", the inertial default) on both release sets."""
+    err = _compare(releases, ref, "inertial", dtype, "auto")
+    assert np.max(err) <= TOL
+    x_si = jax.vmap(variables.to_si)(jnp.asarray(sweet_releases))
+    steps = np.asarray(jax.vmap(integrate.step_for)(x_si))
+    rule = integrate.AUTO_STEP
+    assert np.mean(steps == rule.h_max) >= 0.8 and np.all(steps >= rule.h_max / 2), "near the sweet spot: large steps"
+    f = jax.jit(jax.vmap(lambda x: integrate.simulate(x, formulation="inertial", loop="while").distance))
+    e2 = np.abs(np.asarray(f(jnp.asarray(sweet_releases, dtype)), np.float64) - sweet_ref)
+    print(f"\ninertial {np.dtype(dtype).name} auto, sweet-spot neighbourhood: max {e2.max() * 100:.3f} cm, "
+          f"median {np.median(e2) * 100:.4f} cm")
+    assert np.max(e2) <= TOL
+
+
+def test_auto_step_exceeds_1cm_where_the_rule_would_be_wrong(releases, ref):
+    """The rule is needed: the largest step on every (wobbling) GA release errs by more than 1 cm."""
+    err = _compare(releases, ref, "inertial", jnp.float32, integrate.AUTO_STEP.h_max)
+    assert np.max(err) > 2 * TOL

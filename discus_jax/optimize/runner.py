@@ -85,7 +85,7 @@ class OptimizeConfig:
     seed: int = 0
     cmaes_k: int = 10
     formulation: str = "inertial"
-    dt: float | None = None
+    dt: float | str | None = None
     t_max: float = 12.0
     speed: float = 26.0
     release: tuple = (1.0, 1.0, -1.6)

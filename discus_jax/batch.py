@@ -136,6 +136,26 @@ def map_sharded(
     return out
 
 
+def _call_multiprocess(run, x: np.ndarray, mesh: Mesh) -> Flight:
+    """Multi-host call: every process passes the same ``x``; each feeds its devices' rows.
+
+    The batch is padded on the host to a multiple of the global device count, laid
+    out as one global array sharded over the mesh (``jax.make_array_from_callback``),
+    and the result gathered back to every process (``process_allgather``), so each
+    host returns the whole :class:`Flight` as NumPy arrays.
+    """
+    from jax.experimental import multihost_utils
+    from jax.sharding import NamedSharding
+
+    b = x.shape[0]
+    pad = (-b) % mesh.devices.size
+    if pad:
+        x = np.concatenate([x, np.broadcast_to(x[:1], (pad, x.shape[1]))], axis=0)
+    xg = jax.make_array_from_callback(x.shape, NamedSharding(mesh, PartitionSpec("batch")), lambda idx: x[idx])
+    out = multihost_utils.process_allgather(run(xg), tiled=True)
+    return jax.tree_util.tree_map(lambda a: np.asarray(a)[:b], out)
+
+
 def make_batch_simulator(
     conditions: Conditions = Conditions(),
     aero: _aero.AeroModel | None = None,
@@ -149,8 +169,12 @@ def make_batch_simulator(
 ) -> Callable[[np.ndarray], Flight]:
     """A jitted function ``X: float[B, 14] (Table 1 units) -> Flight`` of ``float[B]`` fields.
 
-    ``dtype`` (float32 default) sets the precision; ``devices`` the mesh (default all).
-    The returned callable has attributes ``n_devices`` and ``mesh``.
+    ``dtype`` (float32 default) sets the precision; ``devices`` the mesh (default all
+    global devices). The returned callable has attributes ``n_devices`` and ``mesh``.
+
+    Multi-host: after :func:`init_distributed` in every process, each process calls
+    the simulator with the same ``X``; the throws are split over all hosts' devices
+    and every process gets the whole result (NumPy arrays).
     """
     if aero is None:
         from .integrate import _default_aero
@@ -165,7 +189,9 @@ def make_batch_simulator(
         )
 
     def call(x) -> Flight:
-        return run(jnp.asarray(np.asarray(x), dtype=dtype))
+        if jax.process_count() == 1:
+            return run(jnp.asarray(np.asarray(x), dtype=dtype))
+        return _call_multiprocess(run, np.asarray(x, dtype=dtype), mesh)
 
     call.n_devices = mesh.devices.size
     call.mesh = mesh

@@ -148,7 +148,8 @@ def cmd_sweep(args) -> int:
         print(json.dumps(summary))
     else:
         print(f"{n:,} throws ({summary['landed']:,} landed, {summary['in_sector']:,} in sector) on "
-              f"{summary['devices']} {summary['device_kind']} device(s), {summary['formulation']} dt {summary['dt_s']*1e3:g} ms")
+              f"{summary['devices']} {summary['device_kind']} device(s), {summary['formulation']} dt "
+              f"{'auto (per throw)' if summary['dt_s'] == 'auto' else format(summary['dt_s'] * 1e3, 'g') + ' ms'}")
         if summary["best_distance_m"] is not None:
             print(f"best in-sector distance {summary['best_distance_m']:.2f} m")
         comp = "n/a" if summary["compile_s"] is None else f"{summary['compile_s']:.2f} s"

@@ -54,6 +54,7 @@ def test_simulate_not_landed_is_not_a_distance(capsys):
         (["--speed", "-3"], "--speed", "(0, inf)"),
         (["--release", "1", "1", "0.2"], "--release", "(-inf, 0)"),
         (["--dt", "0"], "--dt", "(0, 0.1]"),
+        (["--dt", "auto", "--formulation", "body"], "--dt auto", "--formulation inertial"),
         (["--wind", "nan", "0", "0"], "--wind", "finite"),
     ],
 )
@@ -115,3 +116,13 @@ def test_sweep_devices_flag(capsys):
     assert rc == 0 and json.loads(out)["devices"] == 1
     rc, _, err = run(capsys, "sweep", "--random", "6", "--devices", "5")
     assert rc == 2 and "--devices = 5" in err
+
+
+def test_auto_step_in_simulate_and_sweep_text(capsys):
+    """The inertial default is the per-throw step; the text outputs say which step ran."""
+    rc, out, _ = run(capsys, "simulate", "--formulation", "inertial")
+    assert rc == 0 and "dt auto (20 ms for this throw)" in out, out
+    rc, out, _ = run(capsys, "simulate", "--formulation", "inertial", "--dt", "0.0025")
+    assert rc == 0 and "dt 2.5 ms" in out
+    rc, out, _ = run(capsys, "sweep", "--random", "6", "--no-repeat")
+    assert rc == 0 and "inertial dt auto (per throw)" in out, out

@@ -20,9 +20,10 @@ TOL = 0.01  # m, the documented accuracy of DEFAULT_DT (integrate.DEFAULT_DT doc
 DT = integrate.DEFAULT_DT
 
 # Measured with this seed at dt = 0.005 s, the inertial formulation was 1.98 cm off on
-# release #103 (a wobbling throw whose |AoA| sweeps the kinks of the piecewise-linear AoA
-# table many times; the body formulation errs as much at that step), hence its default
-# 0.0025 s.
+# release #103 (wobble sqrt(P^2 + Q^2) = 7.8 rad/s, spin R = 8.9 rad/s: its AoA oscillates
+# fast; a 1-degree monotone-cubic resampling of the table gives the same errors, so it is
+# not the table's kinks), hence the fixed default 0.0025 s; the per-throw rule (dt="auto")
+# gives such throws 2.5 ms and low-wobble, fast-spinning ones up to 20 ms.
 
 
 

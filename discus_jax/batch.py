@@ -44,17 +44,19 @@ __all__ = [
 DEFAULT_CHUNK = 256
 
 
-def use_cpu_devices(n: int | None = None) -> int:
+def use_cpu_devices(n: int | None = None, *, query: bool = True) -> int | None:
     """Ask XLA for ``n`` host CPU devices (default: one per core) before JAX initializes.
 
-    Returns the number of devices JAX then has (unchanged if the backend was already up).
+    Returns the number of devices JAX then has (unchanged if the backend was already
+    up). ``query=False`` returns None without starting the backend, so that
+    :func:`init_distributed` can still be called afterwards.
     """
     n = int(n or os.cpu_count() or 1)
     try:
         jax.config.update("jax_num_cpu_devices", n)
     except RuntimeError:
         pass
-    return len(jax.devices())
+    return len(jax.devices()) if query else None
 
 
 def init_distributed(**kwargs) -> None:

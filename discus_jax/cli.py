@@ -318,7 +318,7 @@ def main(argv=None) -> int:
 
     from .batch import use_cpu_devices
 
-    use_cpu_devices()  # one XLA CPU device per core (no-op once JAX is initialized)
+    use_cpu_devices(query=False)  # one XLA CPU device per core; the backend starts later
     jax.config.update("jax_enable_x64", True)
     try:
         return int(args.func(args) or 0)

@@ -89,11 +89,26 @@ def cmd_sweep(args) -> int:
     if plot is not None and len(grids) != 2:
         raise InputError("--plot draws a heatmap of a two-variable --grid; give exactly two --grid flags")
     model = aero_from_args(args)
+    multi = (args.coordinator, args.num_processes, args.process_id)
+    if any(v is not None for v in multi):
+        if any(v is None for v in multi):
+            raise InputError("--coordinator, --num-processes and --process-id go together")
+        if args.num_processes < 1:
+            raise InputError(f"--num-processes = {args.num_processes}: valid range is [1, inf)")
+        if not (0 <= args.process_id < args.num_processes):
+            raise InputError(f"--process-id = {args.process_id}: valid range is [0, {args.num_processes - 1}]")
+        from .batch import init_distributed
+
+        init_distributed(coordinator_address=args.coordinator, num_processes=args.num_processes,
+                         process_id=args.process_id)
 
     import jax
     import jax.numpy as jnp
 
     from .batch import make_batch_simulator
+
+    if jax.process_index() != 0:  # every process computes; process 0 reports and writes
+        out = plot = None
 
     dtype = jnp.float64 if args.float64 else jnp.float32
     devices = None
@@ -123,6 +138,7 @@ def cmd_sweep(args) -> int:
         "run_s": run_s,
         "compile_s": None if math.isnan(compile_s) else max(compile_s, 0.0),
         "devices": sim.n_devices,
+        "processes": jax.process_count(),
         "device_kind": jax.devices()[0].device_kind,
         "formulation": integ["formulation"],
         "dt_s": integ["dt"],
@@ -144,6 +160,8 @@ def cmd_sweep(args) -> int:
         u2 = V.VARIABLES[V.index(n2)].unit
         plot_heatmap(v2, v1, z, plot, xlabel=f"{n2} [{u2}]", ylabel=f"{n1} [{u1}]",
                      title=f"distance (in-sector throws), others at the given design; {n:,} throws")
+    if jax.process_index() != 0:
+        return 0
     if args.json:
         print(json.dumps(summary))
     else:
@@ -176,6 +194,11 @@ def register(sub):
     p.add_argument("--float64", action="store_true", help="double precision (default float32)")
     p.add_argument("--chunk", type=int, default=256, help="throws per vmapped chunk on a device")
     p.add_argument("--devices", type=int, default=None, metavar="N", help="use the first N devices (default all)")
+    g = p.add_argument_group("multi-host (jax.distributed); run the same command in every process")
+    g.add_argument("--coordinator", default=None, metavar="HOST:PORT",
+                   help="address of process 0's coordinator; with --num-processes and --process-id")
+    g.add_argument("--num-processes", type=int, default=None, metavar="N")
+    g.add_argument("--process-id", type=int, default=None, metavar="I", help="0 .. N-1; process 0 writes the outputs")
     p.add_argument("--no-repeat", action="store_true",
                    help="run once (throughput then includes compilation); default runs twice and times the second")
     add_design_flags(p)

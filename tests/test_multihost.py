@@ -5,6 +5,7 @@ devices, each process feeds its devices' rows and gathers the whole result. The
 distances must equal a single-process run of the same batch.
 """
 
+import json
 import os
 import socket
 import subprocess
@@ -56,3 +57,41 @@ def test_two_process_run_equals_single_process(tmp_path):
         assert int(r["mesh_devices"]) == 4
         np.testing.assert_allclose(r["distance"], want, rtol=0, atol=1e-9)
         np.testing.assert_allclose(r["flight_time"], np.asarray(single.flight_time), rtol=0, atol=1e-9)
+
+
+def test_two_process_sweep_cli(tmp_path):
+    """`discus-jax sweep --coordinator ...` in two processes: process 0 alone reports and writes."""
+    port = _free_port()
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(HERE.parent), os.environ.get("PYTHONPATH", "")]))
+    env.pop("XLA_FLAGS", None)
+    csvs = [tmp_path / f"s{i}.csv" for i in range(2)]
+    procs = [
+        subprocess.Popen([sys.executable, "-m", "discus_jax.cli", "sweep", "--random", "30", "--seed", "5", "--json",
+                          "--no-repeat", "--out", str(csvs[i]), "--coordinator", f"127.0.0.1:{port}",
+                          "--num-processes", "2", "--process-id", str(i)],
+                         env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        for i in range(2)
+    ]
+    res = []
+    for p in procs:
+        try:
+            res.append(p.communicate(timeout=240))
+        except subprocess.TimeoutExpired:
+            for q in procs:
+                q.kill()
+            pytest.fail("multi-host sweep timed out")
+    for p, (out, err) in zip(procs, res):
+        assert p.returncode == 0, err[-3000:]
+    def ours(text):  # gloo's C++ side prints "[Gloo] Rank i is connected..." to stdout
+        return [ln for ln in text.splitlines() if ln.strip() and not ln.startswith("[Gloo]")]
+
+    lines = ours(res[0][0])
+    assert len(lines) == 1, res[0][0]
+    s = json.loads(lines[0])
+    assert s["processes"] == 2 and s["devices"] == 4 and s["throws"] == 30
+    assert ours(res[1][0]) == [] and not csvs[1].exists()
+    rows = np.genfromtxt(csvs[0], delimiter=",", names=True)
+    from discus_jax.sweep import random_designs
+
+    want = np.asarray(make_batch_simulator(dtype=jnp.float32)(random_designs(30, 5)).distance)
+    np.testing.assert_allclose(rows["distance_m"], want, rtol=0, atol=1e-4)

@@ -139,6 +139,11 @@ def make_robust_evaluator(
 
     The population and its ``pop × n`` perturbed designs go through one jitted
     call: ``pop × (1 + n)`` trajectories, sharded over the devices' mesh.
+
+    Multi-host (after ``jax.distributed.initialize``): every process calls it with
+    the same ``X`` and key; the trajectories are split over all hosts' devices and
+    each process gets the whole, identical result as NumPy arrays, so the
+    optimizer's other (local) steps stay in lockstep across processes.
     """
     check_sampler(sampler, n)
     if aero is None:
@@ -149,8 +154,7 @@ def make_robust_evaluator(
     base = sobol_base(n, sobol_seed) if sampler == "sobol" else None
     half = jnp.asarray(MC_HALF_WIDTH, dtype)
 
-    @jax.jit
-    def evaluate(x, key) -> Robustness:
+    def evaluate_fn(x, key) -> Robustness:
         x = jnp.asarray(x, dtype)
         pop = x.shape[0]
         delta = perturbations(key, pop, n, sampler, crn=crn, base=base, dtype=dtype)
@@ -162,5 +166,21 @@ def make_robust_evaluator(
             fl.distance[:, 0], fl.landed[:, 0], fl.g1[:, 0], fl.distance[:, 1:], fl.landed[:, 1:], fl.in_sector[:, 1:]
         )
 
-    evaluate.n_devices = mesh.devices.size
-    return evaluate
+    if jax.process_count() == 1:
+        evaluate = jax.jit(evaluate_fn)
+        evaluate.n_devices = mesh.devices.size
+        return evaluate
+
+    from jax.sharding import NamedSharding, PartitionSpec
+
+    replicated = NamedSharding(mesh, PartitionSpec())
+    global_eval = jax.jit(lambda x, kd: evaluate_fn(x, jax.random.wrap_key_data(kd)),
+                          in_shardings=(replicated, replicated), out_shardings=replicated)
+
+    def evaluate_multiprocess(x, key) -> Robustness:
+        # Host inputs are identical on every process, hence valid as replicated global inputs.
+        out = global_eval(np.asarray(x, dtype), np.asarray(jax.random.key_data(key)))
+        return jax.tree_util.tree_map(lambda a: jnp.asarray(np.asarray(a.addressable_data(0))), out)
+
+    evaluate_multiprocess.n_devices = mesh.devices.size
+    return evaluate_multiprocess

@@ -68,6 +68,7 @@ def cmd_sweep(args) -> int:
         conditions_from_args,
         design_from_args,
         integrator_from_args,
+        start_distributed,
     )
 
     base = design_from_args(args)
@@ -89,18 +90,7 @@ def cmd_sweep(args) -> int:
     if plot is not None and len(grids) != 2:
         raise InputError("--plot draws a heatmap of a two-variable --grid; give exactly two --grid flags")
     model = aero_from_args(args)
-    multi = (args.coordinator, args.num_processes, args.process_id)
-    if any(v is not None for v in multi):
-        if any(v is None for v in multi):
-            raise InputError("--coordinator, --num-processes and --process-id go together")
-        if args.num_processes < 1:
-            raise InputError(f"--num-processes = {args.num_processes}: valid range is [1, inf)")
-        if not (0 <= args.process_id < args.num_processes):
-            raise InputError(f"--process-id = {args.process_id}: valid range is [0, {args.num_processes - 1}]")
-        from .batch import init_distributed
-
-        init_distributed(coordinator_address=args.coordinator, num_processes=args.num_processes,
-                         process_id=args.process_id)
+    start_distributed(args)
 
     import jax
     import jax.numpy as jnp
@@ -180,7 +170,7 @@ def cmd_sweep(args) -> int:
 
 
 def register(sub):
-    from .cli import add_condition_flags, add_design_flags, add_integrator_flags
+    from .cli import add_condition_flags, add_design_flags, add_distributed_flags, add_integrator_flags
 
     p = sub.add_parser("sweep", help="batched sweep over a grid or random designs",
                        description="Evaluate many throws in one batched call (grid or random designs).")
@@ -194,11 +184,7 @@ def register(sub):
     p.add_argument("--float64", action="store_true", help="double precision (default float32)")
     p.add_argument("--chunk", type=int, default=256, help="throws per vmapped chunk on a device")
     p.add_argument("--devices", type=int, default=None, metavar="N", help="use the first N devices (default all)")
-    g = p.add_argument_group("multi-host (jax.distributed); run the same command in every process")
-    g.add_argument("--coordinator", default=None, metavar="HOST:PORT",
-                   help="address of process 0's coordinator; with --num-processes and --process-id")
-    g.add_argument("--num-processes", type=int, default=None, metavar="N")
-    g.add_argument("--process-id", type=int, default=None, metavar="I", help="0 .. N-1; process 0 writes the outputs")
+    add_distributed_flags(p)
     p.add_argument("--no-repeat", action="store_true",
                    help="run once (throughput then includes compilation); default runs twice and times the second")
     add_design_flags(p)

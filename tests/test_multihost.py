@@ -95,3 +95,39 @@ def test_two_process_sweep_cli(tmp_path):
 
     want = np.asarray(make_batch_simulator(dtype=jnp.float32)(random_designs(30, 5)).distance)
     np.testing.assert_allclose(rows["distance_m"], want, rtol=0, atol=1e-4)
+
+
+def test_two_process_optimize_equals_single_process(tmp_path):
+    """`discus-jax optimize` in two processes follows the single-process run (process 0 writes)."""
+    args = ["optimize", "--pop", "16", "--generations", "2", "--mc-samples", "4", "--seed", "3", "--quiet"]
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(HERE.parent), os.environ.get("PYTHONPATH", "")]))
+    env.pop("XLA_FLAGS", None)
+    port = _free_port()
+    outs = [tmp_path / f"run{i}" for i in range(2)]
+    procs = [
+        subprocess.Popen([sys.executable, "-m", "discus_jax.cli", *args, "--out", str(outs[i]),
+                          "--coordinator", f"127.0.0.1:{port}", "--num-processes", "2", "--process-id", str(i)],
+                         env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        for i in range(2)
+    ]
+    res = []
+    for p in procs:
+        try:
+            res.append(p.communicate(timeout=300))
+        except subprocess.TimeoutExpired:
+            for q in procs:
+                q.kill()
+            pytest.fail("multi-host optimize timed out")
+    for p, (out, err) in zip(procs, res):
+        assert p.returncode == 0, err[-3000:]
+    assert not outs[1].exists(), "only process 0 writes"
+    dev = json.loads((outs[0] / "run.json").read_text())["device"]
+    assert dev["processes"] == 2 and dev["count"] == 4
+    single = tmp_path / "single"
+    r = subprocess.run([sys.executable, "-m", "discus_jax.cli", *args, "--out", str(single)], env=env,
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr[-3000:]
+    a = np.genfromtxt(outs[0] / "pareto.csv", delimiter=",", skip_header=1)
+    b = np.genfromtxt(single / "pareto.csv", delimiter=",", skip_header=1)
+    assert a.shape == b.shape and a.shape[0] >= 1
+    np.testing.assert_allclose(a, b, rtol=1e-5, atol=1e-4)

@@ -15,6 +15,8 @@ from ..cli import (
     _finite,
     add_condition_flags,
     add_design_flags,
+    add_distributed_flags,
+    start_distributed,
     aero_from_args,
     conditions_from_args,
     design_from_args,
@@ -84,6 +86,12 @@ def _config_from_args(args):
 def cmd_optimize(args) -> int:
     from .runner import read_run_config, run_optimization
 
+    start_distributed(args)  # before anything starts the JAX backend
+    import jax
+
+    lead = jax.process_index() == 0  # process 0 reports and writes; the others compute
+    say = print if lead else (lambda *a, **k: None)
+    quiet = args.quiet or not lead
     given = _given(args.argv)
     if args.resume is not None:
         out = Path(args.resume)
@@ -113,8 +121,8 @@ def cmd_optimize(args) -> int:
         cfg = stored
         if "--checkpoint-every" in given:
             cfg = dataclasses.replace(cfg, checkpoint_every=int(args.checkpoint_every))
-        print(f"resuming {out} ({cfg.algorithm}, pop {cfg.pop}, {cfg.generations} generations, n = {cfg.mc_samples})")
-        _, history, sweet = run_optimization(cfg, out, resume=True, progress=None if args.quiet else print)
+        say(f"resuming {out} ({cfg.algorithm}, pop {cfg.pop}, {cfg.generations} generations, n = {cfg.mc_samples})")
+        _, history, sweet = run_optimization(cfg, out, resume=True, progress=None if quiet else print)
     else:
         if args.out is None:
             raise InputError("--out = (missing): give a new folder for the run's files (or --resume DIR)")
@@ -122,20 +130,19 @@ def cmd_optimize(args) -> int:
         out = Path(args.out)
         from .runner import prepare_out_dir
 
-        prepare_out_dir(out)  # refuse before any work
-        import jax
-
-        print(f"{cfg.algorithm}: pop {cfg.pop} x {cfg.generations} generations x (1 + {cfg.mc_samples}) throws "
+        if lead:
+            prepare_out_dir(out)  # refuse before any work
+        say(f"{cfg.algorithm}: pop {cfg.pop} x {cfg.generations} generations x (1 + {cfg.mc_samples}) throws "
               f"= {cfg.pop * cfg.generations * (1 + cfg.mc_samples):,} trajectories on {len(jax.devices())} device(s); "
               f"output {out}")
-        _, history, sweet = run_optimization(cfg, out, progress=None if args.quiet else print)
-    print(f"done in {history[-1][-1]:.1f} s; hypervolume {history[-1][1]:.2f}")
+        _, history, sweet = run_optimization(cfg, out, progress=None if quiet else print)
+    say(f"done in {history[-1][-1]:.1f} s; hypervolume {history[-1][1]:.2f}")
     if sweet:
         d = sweet["design"]
-        print(f"sweet spot: {sweet['distance_m']:.2f} m, F2 {sweet['f2_m']:.3f} m, mean perturbed "
+        say(f"sweet spot: {sweet['distance_m']:.2f} m, F2 {sweet['f2_m']:.3f} m, mean perturbed "
               f"{sweet['mean_distance_m']:.2f} m, fouls {100 * sweet['foul_fraction']:.1f} %")
-        print("  " + ", ".join(f"{k} {v:.4g}" for k, v in d.items()))
-    print(f"files: {out / 'pareto.csv'}, history.csv, run.json, pareto.png, sweet_spot.json")
+        say("  " + ", ".join(f"{k} {v:.4g}" for k, v in d.items()))
+    say(f"files: {out / 'pareto.csv'}, history.csv, run.json, pareto.png, sweet_spot.json")
     return 0
 
 
@@ -213,6 +220,7 @@ def register_optimize(sub):
     from ..cli import add_integrator_flags
 
     add_integrator_flags(p, default_formulation="inertial")
+    add_distributed_flags(p)
     p.set_defaults(func=cmd_optimize)
 
 

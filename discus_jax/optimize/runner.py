@@ -380,6 +380,7 @@ def _device_info() -> dict:
         "platform": devs[0].platform,
         "device_kind": devs[0].device_kind,
         "count": len(devs),
+        "processes": jax.process_count(),
         "host": platform.node(),
         "machine": platform.machine(),
         "cpu_count": os.cpu_count(),
@@ -468,24 +469,32 @@ def run_optimization(
     """Run (or resume) an optimization into folder ``out``. Returns ``(state, history, sweet)``.
 
     ``stop_after`` ends the process's work after that generation (for tests of resume).
+    Multi-host (after ``jax.distributed.initialize`` in every process): all processes
+    run the same loop on identical, gathered evaluations; process 0 alone reports and
+    writes ``out`` (a resume reads it, so it must be visible to every process).
     """
     out = Path(out)
+    lead = jax.process_index() == 0
+    if not lead:
+        progress = None
     opt = Optimizer(cfg)
     if resume:
         template = opt.state_template()
         state, gen, history, wall0 = load_checkpoint(out, template)
     else:
-        prepare_out_dir(out)
-        meta = {"config": cfg.to_json(), "versions": _versions(), "device": _device_info(),
-                "started": time.strftime("%Y-%m-%dT%H:%M:%S%z")}
-        _atomic_write_text(out / "run.json", json.dumps(meta, indent=2) + "\n")
+        if lead:
+            prepare_out_dir(out)
+            meta = {"config": cfg.to_json(), "versions": _versions(), "device": _device_info(),
+                    "started": time.strftime("%Y-%m-%dT%H:%M:%S%z")}
+            _atomic_write_text(out / "run.json", json.dumps(meta, indent=2) + "\n")
         t0 = time.perf_counter()
         state = opt.init_state()
         hv, bd, bf2 = front_metrics(opt.population(state))
         wall0 = time.perf_counter() - t0
         gen = 0
         history = [[0, hv, bd, -bd, bf2, opt.evaluations_per_generation(), wall0]]
-        save_checkpoint(out, state, 0, history, wall0)
+        if lead:
+            save_checkpoint(out, state, 0, history, wall0)
     n_gen = int(cfg.generations)
     per_gen = opt.evaluations_per_generation()
     t_start = time.perf_counter()
@@ -500,7 +509,7 @@ def run_optimization(
         history.append([gen, hv, bd, -bd, bf2, per_gen * (gen + 1), wall])
         gen_times.append(now - last)
         last = now
-        if gen % int(cfg.checkpoint_every) == 0 or gen == n_gen:
+        if lead and (gen % int(cfg.checkpoint_every) == 0 or gen == n_gen):
             save_checkpoint(out, state, gen, history, wall)
         if progress is not None:
             recent = gen_times[1:][-10:] or gen_times
@@ -513,6 +522,8 @@ def run_optimization(
             )
         if stop_after is not None and gen >= stop_after and gen < n_gen:
             return state, history, None
+    if not lead:
+        return state, history, None
     sweet = write_outputs(out, opt, state, history)
     meta_path = out / "run.json"
     meta = json.loads(meta_path.read_text())

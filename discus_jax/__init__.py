@@ -14,7 +14,7 @@ Flat public API, re-exported from focused modules:
 """
 
 from .aero import AeroModel, AeroTable, default_model, load_table
-from .integrate import DEFAULT_DT, DEFAULT_T_MAX, Flight, Trajectory, simulate
+from .integrate import AUTO_STEP, DEFAULT_DT, DEFAULT_T_MAX, Flight, StepRule, Trajectory, simulate, step_for
 from .variables import (
     GA_HIGH,
     GA_LOW,
@@ -35,6 +35,7 @@ from .variables import (
 __version__ = "0.1.0"
 
 __all__ = [
+    "AUTO_STEP",
     "AeroModel",
     "AeroTable",
     "Conditions",
@@ -48,6 +49,7 @@ __all__ = [
     "NAMES",
     "N_VARS",
     "SWEET_SPOT",
+    "StepRule",
     "Trajectory",
     "VARIABLES",
     "as_dict",
@@ -56,6 +58,7 @@ __all__ = [
     "from_si",
     "load_table",
     "simulate",
+    "step_for",
     "to_si",
     "validate_design",
 ]

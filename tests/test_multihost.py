@@ -29,26 +29,42 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
-def test_two_process_run_equals_single_process(tmp_path):
-    port = _free_port()
+def _env():
     env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(HERE), str(HERE.parent), os.environ.get("PYTHONPATH", "")]))
-    env.pop("XLA_FLAGS", None)
-    outs = [tmp_path / f"p{i}.npz" for i in range(2)]
-    procs = [
-        subprocess.Popen([sys.executable, str(HERE / "multihost_worker.py"), str(i), "2", str(port), str(outs[i])],
-                         env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-        for i in range(2)
-    ]
-    logs = []
+    env.pop("XLA_FLAGS", None)  # each process sets its own device count
+    return env
+
+
+def _run_together(cmds, timeout=300):
+    """Start one process per command at once (they wait for each other at the coordinator);
+    return ``[(stdout, stderr)]`` after asserting that every one exited 0."""
+    procs = [subprocess.Popen(c, env=_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True) for c in cmds]
+    res = []
     for p in procs:
         try:
-            logs.append(p.communicate(timeout=240)[0])
+            res.append(p.communicate(timeout=timeout))
         except subprocess.TimeoutExpired:
             for q in procs:
                 q.kill()
-            pytest.fail("multi-host worker timed out")
-    for p, log in zip(procs, logs):
-        assert p.returncode == 0, log[-3000:]
+            pytest.fail(f"multi-host process timed out: {p.args}")
+    for p, (_, err) in zip(procs, res):
+        assert p.returncode == 0, err[-3000:]
+    return res
+
+
+def _cli(*args):
+    return [sys.executable, "-m", "discus_jax.cli", *args]
+
+
+def _hosts(port, i, n=2):
+    return ["--coordinator", f"127.0.0.1:{port}", "--num-processes", str(n), "--process-id", str(i)]
+
+
+def test_two_process_run_equals_single_process(tmp_path):
+    port = _free_port()
+    outs = [tmp_path / f"p{i}.npz" for i in range(2)]
+    _run_together([[sys.executable, str(HERE / "multihost_worker.py"), str(i), "2", str(port), str(outs[i])]
+                   for i in range(2)])
     single = make_batch_simulator(dtype=jnp.float64)(releases())
     want = np.asarray(single.distance)
     for out in outs:
@@ -62,26 +78,10 @@ def test_two_process_run_equals_single_process(tmp_path):
 def test_two_process_sweep_cli(tmp_path):
     """`discus-jax sweep --coordinator ...` in two processes: process 0 alone reports and writes."""
     port = _free_port()
-    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(HERE.parent), os.environ.get("PYTHONPATH", "")]))
-    env.pop("XLA_FLAGS", None)
     csvs = [tmp_path / f"s{i}.csv" for i in range(2)]
-    procs = [
-        subprocess.Popen([sys.executable, "-m", "discus_jax.cli", "sweep", "--random", "30", "--seed", "5", "--json",
-                          "--no-repeat", "--out", str(csvs[i]), "--coordinator", f"127.0.0.1:{port}",
-                          "--num-processes", "2", "--process-id", str(i)],
-                         env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-        for i in range(2)
-    ]
-    res = []
-    for p in procs:
-        try:
-            res.append(p.communicate(timeout=240))
-        except subprocess.TimeoutExpired:
-            for q in procs:
-                q.kill()
-            pytest.fail("multi-host sweep timed out")
-    for p, (out, err) in zip(procs, res):
-        assert p.returncode == 0, err[-3000:]
+    res = _run_together([_cli("sweep", "--random", "30", "--seed", "5", "--json", "--no-repeat", "--out", str(csvs[i]),
+                              *_hosts(port, i)) for i in range(2)])
+
     def ours(text):  # gloo's C++ side prints "[Gloo] Rank i is connected..." to stdout
         return [ln for ln in text.splitlines() if ln.strip() and not ln.startswith("[Gloo]")]
 
@@ -100,33 +100,14 @@ def test_two_process_sweep_cli(tmp_path):
 def test_two_process_optimize_equals_single_process(tmp_path):
     """`discus-jax optimize` in two processes follows the single-process run (process 0 writes)."""
     args = ["optimize", "--pop", "16", "--generations", "2", "--mc-samples", "4", "--seed", "3", "--quiet"]
-    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(HERE.parent), os.environ.get("PYTHONPATH", "")]))
-    env.pop("XLA_FLAGS", None)
     port = _free_port()
     outs = [tmp_path / f"run{i}" for i in range(2)]
-    procs = [
-        subprocess.Popen([sys.executable, "-m", "discus_jax.cli", *args, "--out", str(outs[i]),
-                          "--coordinator", f"127.0.0.1:{port}", "--num-processes", "2", "--process-id", str(i)],
-                         env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-        for i in range(2)
-    ]
-    res = []
-    for p in procs:
-        try:
-            res.append(p.communicate(timeout=300))
-        except subprocess.TimeoutExpired:
-            for q in procs:
-                q.kill()
-            pytest.fail("multi-host optimize timed out")
-    for p, (out, err) in zip(procs, res):
-        assert p.returncode == 0, err[-3000:]
+    _run_together([_cli(*args, "--out", str(outs[i]), *_hosts(port, i)) for i in range(2)])
     assert not outs[1].exists(), "only process 0 writes"
     dev = json.loads((outs[0] / "run.json").read_text())["device"]
     assert dev["processes"] == 2 and dev["count"] == 4
     single = tmp_path / "single"
-    r = subprocess.run([sys.executable, "-m", "discus_jax.cli", *args, "--out", str(single)], env=env,
-                       capture_output=True, text=True, timeout=300)
-    assert r.returncode == 0, r.stderr[-3000:]
+    _run_together([_cli(*args, "--out", str(single))])
     a = np.genfromtxt(outs[0] / "pareto.csv", delimiter=",", skip_header=1)
     b = np.genfromtxt(single / "pareto.csv", delimiter=",", skip_header=1)
     assert a.shape == b.shape and a.shape[0] >= 1

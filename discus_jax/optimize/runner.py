@@ -221,6 +221,10 @@ class Optimizer:
 
     # -- evaluation -----------------------------------------------------------------
     def _eval(self, X, generation):
+        # As host data, X has the same (uncommitted) type in every generation, so the
+        # evaluator compiles once; arrays coming back from it carry the mesh's sharding.
+        if not isinstance(X, jax.core.Tracer):  # (traced by state_template's eval_shape)
+            X = np.asarray(X, dtype=self.dtype)
         rob = self.evaluate(X, jax.random.fold_in(self._eval_key, generation))
         return objectives(rob)
 

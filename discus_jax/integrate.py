@@ -80,7 +80,8 @@ class StepRule(NamedTuple):
     10 ms), 2.5-5 ms for strongly wobbling or slowly spinning throws.
 
     ``turn_rad`` and ``cm_ref`` are calibrated, not derived, on three sets of
-    release (200 + 200 + 400 in the GA box, float32): every throw stays within the
+    releases (200 + 200 + 400, float32; all uniform in the GA box but 100 near the
+    sweet spot): every throw stays within the
     fixed 2.5 ms step's own worst error (< 0.62 cm) of the diffrax reference,
     while ``turn_rad = 0.06`` or ``cm_ref = 0.15`` reach 0.94 cm and ``cm_ref = 0``
     3.9 cm (slowly spinning throws). A fourth, fresh set checks it

@@ -33,6 +33,15 @@ Interpolation across geometries
   kinks at the table's AoA nodes) in AoA. Because both steps are linear in the table
   values, the blend is done once per trajectory (:func:`prepare`) into a single
   curve on the AoA grid, and each RK4 stage costs one 1-D lookup.
+* ``"spline"`` (option): the same blend, then a natural cubic spline in AoA
+  through the blended nodes instead of straight lines: the same values at the
+  table's nodes, twice continuously differentiable in between (C2; the odd
+  extension of CL and CM to negative AoA stays C2 at 0, CD's even one has a kink
+  there). It is a different model between the nodes, not a refinement: with it the
+  fixed-step integrators converge at their full order where the kinks of
+  ``smooth`` limit them (``benchmarks/README.md``). The spline's second
+  derivatives are linear in the nodes, ``z = S y`` with ``S`` from the grid alone,
+  so :func:`prepare` computes them once per trajectory too.
 
 Forces (reference area S = π (w/2)^2, reference length w, q = ½ ρ |v|^2)
 ----------------------------------------------------------------------
@@ -64,6 +73,8 @@ from .variables import GA_HIGH, GA_LOW, InputError, index
 
 __all__ = [
     "COLUMNS",
+    "METHODS",
+    "natural_spline_matrix",
     "AeroTable",
     "AeroModel",
     "Curve",
@@ -77,6 +88,8 @@ __all__ = [
 ]
 
 COLUMNS = ("d_fca_mm", "r_mr_mm", "thk_mm", "w_mm", "aoa_deg", "cd", "cl", "cm")
+#: Interpolation methods of :class:`AeroModel` (module docstring).
+METHODS = ("smooth", "spline", "seo2014")
 
 
 def _data_dir() -> Path:
@@ -247,7 +260,7 @@ class AeroModel:
     Attributes:
         table: the (rising-AoA / CFD-like) table.
         falling: the falling-AoA branch for ``hysteresis`` (same geometries), or None.
-        method: ``"smooth"`` (default) or ``"seo2014"`` (eq 16), static.
+        method: ``"smooth"`` (default), ``"spline"`` or ``"seo2014"`` (eq 16), static.
         hysteresis: EFD-style stall hysteresis (static). The flow state starts
             attached; it separates when |AoA| rises above ``stall_deg`` and
             reattaches when it falls below ``reattach_deg``; while separated the
@@ -268,8 +281,8 @@ class AeroModel:
 
     def check(self) -> "AeroModel":
         """Validate the configuration (outside jit); raise :class:`InputError`; return self."""
-        if self.method not in ("smooth", "seo2014"):
-            raise InputError(f"interpolation method = {self.method!r}: valid values are 'smooth', 'seo2014'")
+        if self.method not in METHODS:
+            raise InputError(f"interpolation method = {self.method!r}: valid values are {', '.join(map(repr, METHODS))}")
         if self.hysteresis:
             if self.falling is None:
                 raise InputError("hysteresis needs a falling-AoA branch table (falling=...)")
@@ -317,7 +330,8 @@ def default_model(
 class Curve(NamedTuple):
     """Per-trajectory coefficient data for one discus geometry (see :func:`prepare`).
 
-    smooth: ``rising``/``falling`` are ``float[A, 3]`` curves on ``aoa_deg``.
+    smooth, spline: ``rising``/``falling`` are ``float[A, 3]`` curves on ``aoa_deg``
+    (spline: ``rising_d2``/``falling_d2`` their second derivatives at the nodes).
     seo2014: ``rising``/``falling`` are ``float[N, 3]`` case coefficients and ``geo_d2``
     the squared normalized size distance of each case, ``case_aoa`` its AoA.
     """
@@ -328,6 +342,8 @@ class Curve(NamedTuple):
     geo_d2: jax.Array | None
     case_aoa: jax.Array | None
     stall_deg: jax.Array | None = None
+    rising_d2: jax.Array | None = None  # spline: second derivatives at the nodes [1/deg^2]
+    falling_d2: jax.Array | None = None
 
 
 def _normalized_sizes(sizes_mm, dtype=None):
@@ -343,7 +359,7 @@ def prepare(model: AeroModel, x_si) -> Curve:
     tab = model.table
     aoa = jnp.asarray(tab.aoa_deg, dtype)
     stall = None
-    if model.method == "smooth" or (model.hysteresis and model.stall_deg is None):
+    if model.method in ("smooth", "spline") or (model.hysteresis and model.stall_deg is None):
         # IDW weights across geometries; the blended rising curve also gives the stall angle.
         zg = _normalized_sizes(tab.geometry, dtype)
         d2 = jnp.sum((zg - z) ** 2, axis=-1)
@@ -352,11 +368,14 @@ def prepare(model: AeroModel, x_si) -> Curve:
         rising = jnp.einsum("g,gac->ac", wts, jnp.asarray(tab.coeffs, dtype))
     if model.hysteresis:
         stall = aoa[jnp.argmax(rising[:, 1])] if model.stall_deg is None else jnp.asarray(model.stall_deg, dtype)
-    if model.method == "smooth":
+    if model.method in ("smooth", "spline"):
         falling = None
         if model.hysteresis:
             falling = jnp.einsum("g,gac->ac", wts, jnp.asarray(model.falling.coeffs, dtype))
-        return Curve(aoa, rising, falling, None, None, stall)
+        if model.method == "smooth":
+            return Curve(aoa, rising, falling, None, None, stall)
+        sm = natural_spline_matrix(aoa)
+        return Curve(aoa, rising, falling, None, None, stall, sm @ rising, None if falling is None else sm @ falling)
     # seo2014: per-case size distances (the AoA part is added per evaluation).
     falling = jnp.asarray(model.falling.case_coeffs, dtype) if model.hysteresis else None
     zc = _normalized_sizes(tab.cases[:, :4], dtype)
@@ -383,6 +402,50 @@ def _lookup_uniform(aoa_grid, values, a):
     k = jnp.arange(aoa_grid.shape[0], dtype=values.dtype)
     hat = jnp.maximum(0.0, 1.0 - jnp.abs(s - k))
     return hat @ values
+
+
+def natural_spline_matrix(grid):
+    """``S: float[A, A]`` with ``z = S y`` the second derivatives at the nodes of the
+    natural cubic spline through ``(grid, y)`` (``z_0 = z_{A-1} = 0``). Traceable.
+
+    From the continuity of the first derivative at the inner nodes,
+    ``h_{i-1} z_{i-1} + 2 (h_{i-1} + h_i) z_i + h_i z_{i+1} = 6 ((y_{i+1} - y_i)/h_i - (y_i - y_{i-1})/h_{i-1})``.
+    """
+    x = jnp.asarray(grid)
+    n = x.shape[0]
+    if n < 3:
+        return jnp.zeros((n, n), x.dtype)
+    h = jnp.diff(x)
+    inner = jnp.arange(1, n - 1)
+    lhs = jnp.zeros((n, n), x.dtype).at[0, 0].set(1.0).at[n - 1, n - 1].set(1.0)
+    lhs = lhs.at[inner, inner - 1].set(h[:-1]).at[inner, inner].set(2 * (h[:-1] + h[1:])).at[inner, inner + 1].set(h[1:])
+    rhs = jnp.zeros((n, n), x.dtype)
+    rhs = rhs.at[inner, inner - 1].set(6 / h[:-1]).at[inner, inner].set(-6 / h[:-1] - 6 / h[1:])
+    rhs = rhs.at[inner, inner + 1].set(6 / h[1:])
+    return jnp.linalg.solve(lhs, rhs)
+
+
+def _segment(aoa_grid, a, uniform: bool):
+    """Index i of the grid interval holding ``a`` (clipped to the grid) and its fraction t."""
+    n = aoa_grid.shape[0]
+    a = jnp.clip(a, aoa_grid[0], aoa_grid[-1])
+    if uniform:
+        s = (a - aoa_grid[0]) / (aoa_grid[1] - aoa_grid[0])
+        i = jnp.clip(jnp.floor(s), 0, n - 2).astype(jnp.int32)
+    else:
+        i = jnp.clip(jnp.searchsorted(aoa_grid, a, side="right") - 1, 0, n - 2)
+    return i, (a - aoa_grid[i]) / (aoa_grid[i + 1] - aoa_grid[i])
+
+
+def _lookup_spline(aoa_grid, values, d2, a, uniform: bool = True):
+    """Natural cubic spline through ``(aoa_grid, values)`` with node second derivatives ``d2``::
+
+        C(a) = (1-t) y_i + t y_{i+1} + (h²/6) [((1-t)³ - (1-t)) z_i + (t³ - t) z_{i+1}]
+    """
+    i, t = _segment(aoa_grid, a, uniform)
+    h = aoa_grid[i + 1] - aoa_grid[i]
+    u = 1.0 - t
+    return u * values[i] + t * values[i + 1] + (h * h / 6) * ((u**3 - u) * d2[i] + (t**3 - t) * d2[i + 1])
 
 
 def _lookup_search(aoa_grid, values, a):
@@ -412,15 +475,17 @@ def coefficients(model: AeroModel, curve: Curve, alpha_deg, separated=False):
     a = jnp.abs(alpha_deg)
     sgn = jnp.where(alpha_deg < 0, -1.0, 1.0).astype(jnp.result_type(alpha_deg))
 
-    def look(values):
+    def look(values, d2=None):
         if model.method == "smooth":
             f = _lookup_uniform if model.table.uniform else _lookup_search
             return f(curve.aoa_deg, values, a)
+        if model.method == "spline":
+            return _lookup_spline(curve.aoa_deg, values, d2, a, model.table.uniform)
         return _eq16(curve.geo_d2, curve.case_aoa, values, a)
 
-    c = look(curve.rising)
+    c = look(curve.rising, curve.rising_d2)
     if model.hysteresis:
-        c = jnp.where(separated, look(curve.falling), c)
+        c = jnp.where(separated, look(curve.falling, curve.falling_d2), c)
     return c * jnp.stack([jnp.ones_like(sgn), sgn, sgn])
 
 

@@ -27,7 +27,7 @@ import numpy as np
 from jax.sharding import Mesh, PartitionSpec
 
 from . import aero as _aero
-from .integrate import AUTO_STEP, DEFAULT_T_MAX, Flight, StepRule, simulate, step_for
+from .integrate import DEFAULT_T_MAX, Flight, StepRule, auto_step_rule, simulate, step_for
 from .variables import Conditions, to_si
 
 __all__ = [
@@ -95,7 +95,7 @@ def sharded_simulate(
     """
     if dt is None and formulation == "inertial":
         dt = "auto"
-    rule = AUTO_STEP if dt == "auto" else dt if isinstance(dt, StepRule) else None
+    rule = auto_step_rule(aero) if dt == "auto" else dt if isinstance(dt, StepRule) else None
 
     def one(xi):
         return simulate(xi, conditions, aero, dt=dt, t_max=t_max, formulation=formulation, loop="while")

@@ -67,8 +67,9 @@ def add_condition_flags(p: argparse.ArgumentParser):
                    help="coefficient CSV (d_fca_mm,r_mr_mm,thk_mm,w_mm,aoa_deg,cd,cl,cm); default aero_data/seo2014_model.csv")
     a.add_argument("--falling-table", type=Path, default=None, metavar="PATH",
                    help="falling-AoA branch CSV for --hysteresis with a user table")
-    a.add_argument("--interp", choices=("smooth", "seo2014"), default="smooth",
-                   help="interpolation across geometries: smooth (default) or seo2014 (eq 16)")
+    a.add_argument("--interp", choices=("smooth", "spline", "seo2014"), default="smooth",
+                   help="coefficient interpolation: smooth (default; linear in AoA), spline (C2 cubic in AoA) "
+                        "or seo2014 (eq 16)")
     a.add_argument("--no-aero", action="store_true", help="vacuum flight (no aerodynamic forces)")
     a.add_argument("--hysteresis", action="store_true", help="EFD-style stall hysteresis (default off, as the seed's CFD)")
 
@@ -215,9 +216,9 @@ def cmd_simulate(args) -> int:
         print(f"max height    {out['max_height_m']:.2f} m")
         print(f"release AoA   {out['release_aoa_deg']:.2f} deg")
         if integ["dt"] == "auto":
-            from .integrate import step_for
+            from .integrate import auto_step_rule, step_for
 
-            h_ms = float(step_for(V.to_si(jnp.asarray(x)), cond)) * 1e3
+            h_ms = float(step_for(V.to_si(jnp.asarray(x)), cond, auto_step_rule(model))) * 1e3
             step_txt = f"dt auto ({h_ms:g} ms for this throw)"
         else:
             step_txt = f"dt {integ['dt'] * 1e3:g} ms"
@@ -308,7 +309,7 @@ def build_parser() -> argparse.ArgumentParser:
     a.add_argument("--aoa", type=_finite, nargs="+", default=[0, 10, 20, 25, 30, 35, 40, 60, 90], metavar="A",
                    help="angles of attack [deg]")
     a.add_argument("--aero-table", type=Path, default=None, metavar="PATH", help="coefficient CSV (default shipped)")
-    a.add_argument("--interp", choices=("smooth", "seo2014"), default="smooth")
+    a.add_argument("--interp", choices=("smooth", "spline", "seo2014"), default="smooth")
     a.add_argument("--json", action="store_true")
     a.add_argument("--plot", type=Path, default=None, metavar="PATH", help="plot CD, CL, CM against AoA (PNG)")
     a.set_defaults(func=cmd_aero)

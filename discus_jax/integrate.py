@@ -46,6 +46,8 @@ __all__ = [
     "Trajectory",
     "StepRule",
     "AUTO_STEP",
+    "AUTO_STEP_SPLINE",
+    "auto_step_rule",
     "simulate",
     "step_for",
     "DEFAULT_DT",
@@ -95,6 +97,14 @@ class StepRule(NamedTuple):
 
 
 AUTO_STEP = StepRule()
+#: ``dt="auto"`` with the C2 ``spline`` coefficients: no table kinks, so the smallest
+#: step doubles (GA box: 0.43 cm worst on 1,000 releases; ``benchmarks/README.md``).
+AUTO_STEP_SPLINE = StepRule(h_min=0.005)
+
+
+def auto_step_rule(aero: _aero.AeroModel) -> StepRule:
+    """The :class:`StepRule` that ``dt="auto"`` means for the aerodynamic model ``aero``."""
+    return AUTO_STEP_SPLINE if aero.enabled and aero.method == "spline" else AUTO_STEP
 
 
 class Trajectory(NamedTuple):
@@ -309,7 +319,7 @@ def simulate(
     if isinstance(dt, str):
         if dt != "auto":
             raise ValueError(f"dt = {dt!r}: valid values are a step in (0, 0.1] s or 'auto'")
-        dt = AUTO_STEP
+        dt = auto_step_rule(aero)
     _check_static(formulation, loop, dt, t_max)
     if record and loop != "scan":
         raise ValueError("record=True needs loop='scan'")

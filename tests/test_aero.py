@@ -59,7 +59,7 @@ def _model(path, method):
 # --------------------------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("method, tol", [("smooth", 1e-9), ("seo2014", 1e-12)])
+@pytest.mark.parametrize("method, tol", [("smooth", 1e-9), ("spline", 1e-9), ("seo2014", 1e-12)])
 def test_interpolators_reproduce_table_points(method, tol):
     data = np.loadtxt(aero.DEFAULT_TABLE, delimiter=",", skiprows=1)
     geoms = np.unique(data[:, :4], axis=0)
@@ -184,7 +184,7 @@ def test_smooth_exact_resampling_on_nonuniform_grids(tmp_path):
 # --------------------------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("method", ["smooth", "seo2014"])
+@pytest.mark.parametrize("method", ["smooth", "spline", "seo2014"])
 @pytest.mark.parametrize("sizes", [tuple(variables.SWEET_SPOT[10:14]), SWEET_GEOMETRY, (51.3, 6.4, 37.2, 180.7)])
 def test_coefficient_symmetry(method, sizes):
     model = aero.default_model(method=method)
@@ -197,8 +197,9 @@ def test_coefficient_symmetry(method, sizes):
     assert np.all(pos[:, 0] > 0) and np.all(np.isfinite(pos))
 
 
-def test_smooth_no_lift_no_moment_at_0_and_90():
-    model = aero.default_model(method="smooth")
+@pytest.mark.parametrize("method", ["smooth", "spline"])
+def test_smooth_no_lift_no_moment_at_0_and_90(method):
+    model = aero.default_model(method=method)
     for sizes in [tuple(variables.SWEET_SPOT[10:14]), (51.3, 6.4, 37.2, 180.7)]:
         c = _coeffs(model, sizes, [0.0, 90.0])
         np.testing.assert_allclose(c[:, 1:], 0.0, atol=1e-15)
@@ -374,3 +375,55 @@ def test_unreadable_path_rejected(tmp_path, kind):
     assert str(p) in str(e.value)
     with pytest.raises(InputError):
         aero.default_model(table=p)
+
+
+# --------------------------------------------------------------------------------------
+# The C2 spline option.
+# --------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("sizes", [tuple(variables.SWEET_SPOT[10:14]), (51.3, 6.4, 37.2, 180.7)])
+def test_spline_is_the_natural_cubic_spline_of_the_smooth_nodes(sizes):
+    """Against scipy's natural CubicSpline through the blended (smooth) curve's nodes."""
+    from scipy.interpolate import CubicSpline
+
+    grid = aero.default_model().table.aoa_deg
+    nodes = _coeffs(aero.default_model(method="smooth"), sizes, grid)
+    a = np.linspace(0.0, 90.0, 901)
+    got = _coeffs(aero.default_model(method="spline"), sizes, a)
+    want = CubicSpline(grid, nodes, axis=0, bc_type="natural")(a)
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-12)
+
+
+def test_spline_is_c2_and_smooth_is_not():
+    """Second differences straddling a node equal those just left and right of it for the
+    spline (continuous C''); for the linear interpolant they blow up as slope jump / eps."""
+    sizes = tuple(variables.SWEET_SPOT[10:14])
+    eps = 1e-3
+
+    def d2(m, centre):
+        c = _coeffs(aero.default_model(method=m), sizes, [centre - eps, centre, centre + eps])
+        return (c[0] - 2 * c[1] + c[2]) / eps**2
+
+    for node in (20.0, 35.0, 60.0):
+        across, left, right = (d2("spline", node + k * 2 * eps) for k in (0, -1, 1))
+        assert np.all(np.abs(across - left) < 1e-4) and np.all(np.abs(across - right) < 1e-4), (node, across, left)
+        assert np.max(np.abs(d2("smooth", node))) > 1.0  # a kink: |slope jump| / eps
+
+
+def test_spline_on_a_nonuniform_user_grid(tmp_path):
+    from scipy.interpolate import CubicSpline
+
+    grid = np.array([0.0, 10.0, 25.0, 30.0, 45.0, 70.0, 90.0])
+    cd = 0.1 + grid / 90
+    cl = np.sin(np.radians(2 * grid))
+    cm = 0.2 * np.sin(np.radians(2 * grid)) ** 2
+    p = tmp_path / "t.csv"
+    p.write_text("d_fca_mm,r_mr_mm,thk_mm,w_mm,aoa_deg,cd,cl,cm\n" + "".join(
+        f"54,6.1,38,181,{g:g},{d:.12g},{l:.12g},{m:.12g}\n" for g, d, l, m in zip(grid, cd, cl, cm)))
+    model = aero.default_model(method="spline", table=p)
+    assert not model.table.uniform
+    a = np.linspace(0, 90, 181)
+    got = _coeffs(model, (54, 6.1, 38, 181), a)
+    want = CubicSpline(grid, np.stack([cd, cl, cm], 1), axis=0, bc_type="natural")(a)
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-12)

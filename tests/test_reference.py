@@ -20,10 +20,10 @@ TOL = 0.01  # m, the documented accuracy of DEFAULT_DT (integrate.DEFAULT_DT doc
 DT = integrate.DEFAULT_DT
 
 # Measured with this seed at dt = 0.005 s, the inertial formulation was 1.98 cm off on
-# release #103 (wobble sqrt(P^2 + Q^2) = 7.8 rad/s, spin R = 8.9 rad/s: its AoA oscillates
-# fast; a 1-degree monotone-cubic resampling of the table gives the same errors, so it is
-# not the table's kinks), hence the fixed default 0.0025 s; the per-throw rule (dt="auto")
-# gives such throws 2.5 ms and low-wobble, fast-spinning ones up to 20 ms.
+# release #103 (wobble sqrt(P^2 + Q^2) = 7.8 rad/s, spin R = 8.9 rad/s: its |AoA| sweeps the
+# kinks of the piecewise-linear AoA interpolation many times; with the C2 `spline`
+# coefficients the error at 5 ms is ten times smaller), hence the fixed default 0.0025 s; the
+# per-throw rule (dt="auto") gives such throws 2.5 ms and low-wobble, fast-spinning ones up to 20 ms.
 
 
 
@@ -117,3 +117,22 @@ def test_auto_step_exceeds_1cm_where_the_rule_would_be_wrong(releases, ref):
     """The rule is needed: the largest step on every (wobbling) GA release errs by more than 1 cm."""
     err = _compare(releases, ref, "inertial", jnp.float32, integrate.AUTO_STEP.h_max)
     assert np.max(err) > 2 * TOL
+
+
+def test_spline_coefficients_auto_step_within_1cm_of_its_reference(releases):
+    """With the C2 `spline` coefficients the table kinks are gone: `auto` starts at 5 ms."""
+    from discus_jax import aero
+
+    m = aero.default_model(method="spline")
+    assert integrate.auto_step_rule(m).h_min == 0.005
+    f = jax.jit(lambda x: reference.reference_flight(x, aero=m).distance)
+    ref_d = np.array([float(f(jnp.asarray(x, jnp.float64))) for x in releases])
+    sim = jax.jit(jax.vmap(lambda x: integrate.simulate(x, aero=m, formulation="inertial", loop="while").distance))
+    err = np.abs(np.asarray(sim(jnp.asarray(releases, jnp.float32)), np.float64) - ref_d)
+    print(f"\ninertial float32 auto, spline coefficients: max {err.max() * 100:.3f} cm, median {np.median(err) * 100:.4f} cm")
+    assert np.max(err) <= TOL
+    # and the kinks were what limited the linear interpolant: at 2.5 ms the spline model is far closer
+    sim25 = jax.jit(jax.vmap(lambda x: integrate.simulate(x, aero=m, formulation="inertial", dt=0.0025,
+                                                           loop="while").distance))
+    e25 = np.abs(np.asarray(sim25(jnp.asarray(releases, jnp.float64))) - ref_d)
+    assert np.max(e25) < 0.001  # 0.023 cm measured; the linear model's is 0.538 cm

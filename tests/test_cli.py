@@ -126,3 +126,14 @@ def test_auto_step_in_simulate_and_sweep_text(capsys):
     assert rc == 0 and "dt 2.5 ms" in out
     rc, out, _ = run(capsys, "sweep", "--random", "6", "--no-repeat")
     assert rc == 0 and "inertial dt auto (per throw)" in out, out
+
+
+def test_output_into_a_closed_pipe_is_not_an_error():
+    """`discus-jax simulate | head -1` ends quietly instead of with a BrokenPipeError traceback."""
+    import subprocess
+    import sys
+
+    r = subprocess.run(f"{sys.executable} -m discus_jax.cli simulate | head -1", shell=True,
+                       capture_output=True, text=True, timeout=120)
+    assert r.stdout.startswith("distance"), r.stdout
+    assert "Traceback" not in r.stderr and "BrokenPipe" not in r.stderr, r.stderr

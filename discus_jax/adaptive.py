@@ -29,10 +29,10 @@ import jax
 import jax.numpy as jnp
 
 from . import aero as _aero
-from .dynamics import flight_params, initial_state, inertial_rhs
-from .integrate import DEFAULT_T_MAX, Flight, _default_aero, hermite_ground_contact, landing_outputs
+from .dynamics import initial_state, inertial_rhs
+from .integrate import DEFAULT_T_MAX, Flight, _default_aero, hermite_ground_contact, landing_outputs, throw_inputs
 from .rotations import axis_angle_matrix
-from .variables import Conditions, to_si
+from .variables import Conditions
 
 __all__ = ["simulate_adaptive", "DEFAULT_RTOL", "DEFAULT_ATOL"]
 
@@ -93,12 +93,8 @@ def simulate_adaptive(
     """
     if aero is None:
         aero = _default_aero()
-    if aero.hysteresis:
-        raise ValueError("simulate_adaptive has no hysteresis state; use integrate.simulate")
-    x = jnp.asarray(x)
+    x, x_si, p = throw_inputs(x, conditions, aero, without_hysteresis="simulate_adaptive (use integrate.simulate)")
     dtype = x.dtype
-    x_si = to_si(x)
-    p = flight_params(x_si, conditions, aero)
     i_l = p.i_l
 
     def f(y, hvec=None):

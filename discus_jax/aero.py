@@ -449,8 +449,7 @@ def _lookup_spline(aoa_grid, values, d2, a, uniform: bool = True):
 
 
 def _lookup_search(aoa_grid, values, a):
-    i = jnp.clip(jnp.searchsorted(aoa_grid, a, side="right") - 1, 0, aoa_grid.shape[0] - 2)
-    t = (a - aoa_grid[i]) / (aoa_grid[i + 1] - aoa_grid[i])
+    i, t = _segment(aoa_grid, a, uniform=False)
     return values[i] * (1 - t) + values[i + 1] * t
 
 

@@ -27,7 +27,7 @@ import numpy as np
 from jax.sharding import Mesh, PartitionSpec
 
 from . import aero as _aero
-from .integrate import DEFAULT_T_MAX, Flight, StepRule, auto_step_rule, simulate, step_for
+from .integrate import DEFAULT_T_MAX, Flight, StepRule, resolve_dt, simulate, step_for
 from .variables import Conditions, to_si
 
 __all__ = [
@@ -70,6 +70,12 @@ def batch_mesh(devices=None) -> Mesh:
     return Mesh(devs.reshape(-1), ("batch",))
 
 
+def _pad_rows(x, multiple: int, xp=jnp):
+    """``x`` with copies of row 0 appended up to a multiple of ``multiple`` rows."""
+    pad = (-x.shape[0]) % multiple
+    return xp.concatenate([x, xp.broadcast_to(x[:1], (pad, x.shape[1]))], axis=0) if pad else x
+
+
 def _strip(fl: Flight) -> Flight:
     return fl._replace(trajectory=None)
 
@@ -93,14 +99,12 @@ def sharded_simulate(
     sorts its throws by step before chunking, so that a chunk's while loop is not
     held up by one small-step throw among large-step ones.
     """
-    if dt is None and formulation == "inertial":
-        dt = "auto"
-    rule = auto_step_rule(aero) if dt == "auto" else dt if isinstance(dt, StepRule) else None
+    dt = resolve_dt(dt, formulation, aero)
 
     def one(xi):
         return simulate(xi, conditions, aero, dt=dt, t_max=t_max, formulation=formulation, loop="while")
 
-    key = None if rule is None else (lambda xi: step_for(to_si(xi), conditions, rule))
+    key = (lambda xi: step_for(to_si(xi), conditions, dt)) if isinstance(dt, StepRule) else None
     return map_sharded(one, x, mesh=mesh, chunk=chunk, sort_key=key)
 
 
@@ -115,25 +119,21 @@ def map_sharded(
     before chunking, e.g. by expected cost; results come back in the input order.
     """
     b = x.shape[0]
-    n_dev = mesh.devices.size
-    pad = (-b) % n_dev
-    if pad:
-        x = jnp.concatenate([x, jnp.broadcast_to(x[:1], (pad, x.shape[1]))], axis=0)
+    x = _pad_rows(x, mesh.devices.size)
 
     def local(xl):
         if sort_key is not None:
             perm = jnp.argsort(jax.vmap(sort_key)(xl), stable=True)
             xl = xl[perm]
         out = jax.lax.map(lambda xi: _strip(one(xi)), xl, batch_size=min(chunk, xl.shape[0]))
-        if sort_key is not None:
-            inv = jnp.zeros_like(perm).at[perm].set(jnp.arange(perm.shape[0], dtype=perm.dtype))
-            out = jax.tree_util.tree_map(lambda a: a[inv], out)
+        if sort_key is not None:  # back to the input order: row perm[j] of the input is row j here
+            out = jax.tree_util.tree_map(lambda a: jnp.zeros_like(a).at[perm].set(a), out)
         return out
 
     out = jax.shard_map(
         local, mesh=mesh, in_specs=PartitionSpec("batch"), out_specs=PartitionSpec("batch"), check_vma=False
     )(x)
-    if pad:
+    if x.shape[0] != b:
         out = jax.tree_util.tree_map(lambda a: a[:b], out)
     return out
 
@@ -150,9 +150,7 @@ def _call_multiprocess(run, x: np.ndarray, mesh: Mesh) -> Flight:
     from jax.sharding import NamedSharding
 
     b = x.shape[0]
-    pad = (-b) % mesh.devices.size
-    if pad:
-        x = np.concatenate([x, np.broadcast_to(x[:1], (pad, x.shape[1]))], axis=0)
+    x = _pad_rows(x, mesh.devices.size, np)
     xg = jax.make_array_from_callback(x.shape, NamedSharding(mesh, PartitionSpec("batch")), lambda idx: x[idx])
     out = multihost_utils.process_allgather(run(xg), tiled=True)
     return jax.tree_util.tree_map(lambda a: np.asarray(a)[:b], out)

@@ -48,6 +48,7 @@ __all__ = [
     "AUTO_STEP",
     "AUTO_STEP_SPLINE",
     "auto_step_rule",
+    "resolve_dt",
     "simulate",
     "step_for",
     "DEFAULT_DT",
@@ -105,6 +106,21 @@ AUTO_STEP_SPLINE = StepRule(h_min=0.005)
 def auto_step_rule(aero: _aero.AeroModel) -> StepRule:
     """The :class:`StepRule` that ``dt="auto"`` means for the aerodynamic model ``aero``."""
     return AUTO_STEP_SPLINE if aero.enabled and aero.method == "spline" else AUTO_STEP
+
+
+def resolve_dt(dt, formulation: str, aero: _aero.AeroModel):
+    """The step :func:`simulate` takes for ``dt``: a float [s] or a :class:`StepRule`.
+
+    ``None`` means ``"auto"`` for ``inertial`` and :data:`DEFAULT_DT` for ``body``;
+    ``"auto"`` means :func:`auto_step_rule` of ``aero``.
+    """
+    if dt is None:
+        dt = "auto" if formulation == "inertial" else DEFAULT_DT.get(formulation)
+    if isinstance(dt, str):
+        if dt != "auto":
+            raise ValueError(f"dt = {dt!r}: valid values are a step in (0, 0.1] s or 'auto'")
+        return auto_step_rule(aero)
+    return dt
 
 
 class Trajectory(NamedTuple):
@@ -259,6 +275,22 @@ def step_for(x_si, conditions: Conditions = Conditions(), rule: StepRule = AUTO_
     return h
 
 
+def throw_inputs(x, conditions: Conditions, aero: _aero.AeroModel, *, without_hysteresis: str | None = None):
+    """``(x, x_si, params)`` of one throw: the design as a float array (its dtype sets the
+    precision), in SI, and the per-throw constants (:func:`~discus_jax.dynamics.flight_params`).
+
+    ``without_hysteresis`` names a solver that has no flow-state: it then refuses an
+    ``aero`` with hysteresis.
+    """
+    if without_hysteresis and aero.hysteresis:
+        raise ValueError(f"{without_hysteresis} has no hysteresis state; use an AeroModel without it")
+    x = jnp.asarray(x)
+    if not jnp.issubdtype(x.dtype, jnp.floating):
+        x = x.astype(jnp.result_type(float))
+    x_si = to_si(x)
+    return x, x_si, flight_params(x_si, conditions, aero)
+
+
 def _check_static(formulation, loop, dt, t_max):
     if formulation not in RHS:
         raise ValueError(f"formulation = {formulation!r}: valid values are {', '.join(RHS)}")
@@ -314,21 +346,12 @@ def simulate(
     """
     if aero is None:
         aero = _default_aero()
-    if dt is None:
-        dt = "auto" if formulation == "inertial" else DEFAULT_DT[formulation]
-    if isinstance(dt, str):
-        if dt != "auto":
-            raise ValueError(f"dt = {dt!r}: valid values are a step in (0, 0.1] s or 'auto'")
-        dt = auto_step_rule(aero)
+    dt = resolve_dt(dt, formulation, aero)
     _check_static(formulation, loop, dt, t_max)
     if record and loop != "scan":
         raise ValueError("record=True needs loop='scan'")
-    x = jnp.asarray(x)
-    if not jnp.issubdtype(x.dtype, jnp.floating):
-        x = x.astype(jnp.result_type(float))
+    x, x_si, params = throw_inputs(x, conditions, aero)
     dtype = x.dtype
-    x_si = to_si(x)
-    params = flight_params(x_si, conditions, aero)
     rhs = RHS[formulation]
     hysteresis = aero.enabled and aero.hysteresis
     if isinstance(dt, StepRule):

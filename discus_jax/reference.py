@@ -16,9 +16,9 @@ import jax
 import jax.numpy as jnp
 import optimistix as optx
 
-from .dynamics import RHS, flight_params, initial_state
-from .integrate import DEFAULT_T_MAX, Flight, _default_aero, landing_outputs
-from .variables import Conditions, to_si
+from .dynamics import RHS, initial_state
+from .integrate import DEFAULT_T_MAX, Flight, _default_aero, landing_outputs, throw_inputs
+from .variables import Conditions
 
 __all__ = ["reference_flight"]
 
@@ -45,12 +45,8 @@ def reference_flight(
     """
     if aero is None:
         aero = _default_aero()
-    if aero.hysteresis:
-        raise ValueError("the diffrax reference has no hysteresis state; use an AeroModel without it")
-    x = jnp.asarray(x)
+    x, x_si, params = throw_inputs(x, conditions, aero, without_hysteresis="the diffrax reference")
     dtype = x.dtype
-    x_si = to_si(x)
-    params = flight_params(x_si, conditions, aero)
     rhs = RHS[formulation]
     y0 = initial_state(x_si, conditions, formulation)
 

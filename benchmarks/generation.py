@@ -34,7 +34,6 @@ from discus_jax.batch import use_cpu_devices  # noqa: I001
 use_cpu_devices(2)
 
 import argparse  # noqa: E402
-import json  # noqa: E402
 import os  # noqa: E402
 import platform  # noqa: E402
 import resource  # noqa: E402
@@ -47,7 +46,7 @@ from pathlib import Path  # noqa: E402
 import jax  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from machine import machine_info  # noqa: E402
+from machine import machine_info, write_json  # noqa: E402
 from discus_jax.optimize.runner import PRESETS, OptimizeConfig, Optimizer, front_metrics, run_optimization  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
@@ -142,8 +141,7 @@ def main(argv=None):
 
     info["loadavg_end"] = list(os.getloadavg())
     out = a.out or RESULTS / (f"generation_{host}_full.json" if a.full else f"generation_{host}.json")
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps(res, indent=2, default=str) + "\n")
+    write_json(out, res, default=str)
     print(f"  load at end {tuple(round(x, 2) for x in info['loadavg_end'])}; wrote {out}")
     return 0
 

@@ -25,7 +25,6 @@ runs it at tiny sizes so that it is known to work before a GPU is lent.
 from __future__ import annotations
 
 import argparse
-import json
 import platform
 import sys
 import time
@@ -36,7 +35,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import baselines as B  # noqa: E402
-from machine import machine_info  # noqa: E402
+from machine import machine_info, write_json  # noqa: E402
 
 from discus_jax.batch import make_batch_simulator  # noqa: E402
 
@@ -111,8 +110,7 @@ def main(argv=None) -> int:
     res = {"machine": info, "target_traj_per_s": TARGET, "runs": []}
 
     def save():
-        out.parent.mkdir(parents=True, exist_ok=True)
-        out.write_text(json.dumps(res, indent=2, default=float) + "\n")
+        write_json(out, res)
 
     print(f"  {'variant':<15} {'K':>2} {'batch':>9} {'set':>6} {'traj/s':>14} {'call s':>8} {'compile s':>9}  worst err",
           flush=True)

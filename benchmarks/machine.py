@@ -1,6 +1,7 @@
 """Machine facts recorded with every benchmark result (CPU, cores, versions, devices, load)."""
 
 import importlib.metadata as md
+import json
 import os
 import platform
 from pathlib import Path
@@ -48,3 +49,11 @@ def machine_info() -> dict:
         "platform": devs[0].platform,
         "loadavg_start": list(os.getloadavg()),
     }
+
+
+def write_json(path: Path, res: dict, default=float) -> Path:
+    """Write a result dict as indented JSON (creating the folder); return the path."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(res, indent=2, default=default) + "\n")
+    return path

@@ -13,7 +13,6 @@ where a larger step than the default would keep the error below 1 cm.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import platform
 import sys
@@ -29,7 +28,7 @@ import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from machine import machine_info  # noqa: E402
+from machine import machine_info, write_json  # noqa: E402
 from discus_jax.adaptive import simulate_adaptive  # noqa: E402
 from discus_jax.batch import batch_mesh, make_batch_simulator, map_sharded  # noqa: E402
 from discus_jax.reference import reference_flight  # noqa: E402
@@ -95,8 +94,7 @@ def main():
             print(f"   {label:<22} worst {row['worst_cm']:7.3f} cm  median {row['median_cm']:7.4f} cm  "
                   f"{rate:9,.0f} traj/s", flush=True)
     meta = machine_info() | {"loadavg_end": list(os.getloadavg()), "n_ref": args.n_ref, "batch": args.batch}
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps({"meta": meta, "results": results}, indent=2) + "\n")
+    write_json(out, {"meta": meta, "results": results})
     print(f"wrote {out}")
 
 

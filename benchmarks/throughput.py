@@ -39,7 +39,6 @@ N_CPU_DEVICES = 2
 use_cpu_devices(N_CPU_DEVICES)
 
 import argparse  # noqa: E402
-import json  # noqa: E402
 import os  # noqa: E402
 import platform  # noqa: E402
 import resource  # noqa: E402
@@ -53,7 +52,7 @@ import numpy as np  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import baselines as B  # noqa: E402
-from machine import machine_info  # noqa: E402
+from machine import machine_info, write_json  # noqa: E402
 
 from discus_jax.integrate import DEFAULT_DT  # noqa: E402
 
@@ -338,8 +337,7 @@ def main(argv=None):
     res["device_memory"] = device_memory()
     print(f"\n  peak RSS {res['peak_rss_mib']:.0f} MiB; device memory_stats {res['device_memory']}; "
           f"load average at end {tuple(round(x, 2) for x in info['loadavg_end'])}")
-    out_path.parent.mkdir(parents=True, exist_ok=True)
-    out_path.write_text(json.dumps(res, indent=2, default=float) + "\n")
+    write_json(out_path, res)
     print(f"  wrote {out_path}")
     return 0
 

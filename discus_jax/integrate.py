@@ -82,13 +82,13 @@ class StepRule(NamedTuple):
     most of its Monte-Carlo neighbours (R ≈ 39 rad/s, ω⊥ <= 0.9 rad/s; the rest
     10 ms), 2.5-5 ms for strongly wobbling or slowly spinning throws.
 
-    ``turn_rad`` and ``cm_ref`` are calibrated, not derived, on three sets of
-    releases (200 + 200 + 400, float32; all uniform in the GA box but 100 near the
-    sweet spot): every throw stays within the
-    fixed 2.5 ms step's own worst error (< 0.62 cm) of the diffrax reference,
-    while ``turn_rad = 0.06`` or ``cm_ref = 0.15`` reach 0.94 cm and ``cm_ref = 0``
-    3.9 cm (slowly spinning throws). A fourth, fresh set checks it
-    (``tests/test_reference.py``, ``benchmarks/step_size.py``).
+    ``turn_rad`` and ``cm_ref`` are calibrated, not derived, on float32 runs of
+    ``benchmarks/step_size.py``'s two sets and of ``experiments/step_rule.py``'s
+    seeds 20140101 and 777 (400 GA-box releases each): every throw stays within the
+    fixed 2.5 ms step's own worst error (< 0.62 cm) of the diffrax reference, while
+    ``turn_rad = 0.06`` or ``cm_ref = 0.15`` reach 0.94 cm and ``cm_ref = 0`` up
+    to 10 cm (slowly spinning throws). The script's seed 4242 checks it afresh
+    (0.474 cm, as the fixed 2.5 ms step); ``tests/test_reference.py`` tests it.
     """
 
     h_min: float = 0.0025
@@ -99,7 +99,7 @@ class StepRule(NamedTuple):
 
 AUTO_STEP = StepRule()
 #: ``dt="auto"`` with the C2 ``spline`` coefficients: no table kinks, so the smallest
-#: step doubles (GA box: 0.43 cm worst on 1,000 releases; ``benchmarks/README.md``).
+#: step doubles (GA box: 0.43 cm worst on 1,200 releases, ``experiments/step_rule.py``).
 AUTO_STEP_SPLINE = StepRule(h_min=0.005)
 
 

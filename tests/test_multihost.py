@@ -82,8 +82,11 @@ def test_two_process_sweep_cli(tmp_path):
     res = _run_together([_cli("sweep", "--random", "30", "--seed", "5", "--json", "--no-repeat", "--out", str(csvs[i]),
                               *_hosts(port, i)) for i in range(2)])
 
-    def ours(text):  # gloo's C++ side prints "[Gloo] Rank i is connected..." to stdout
-        return [ln for ln in text.splitlines() if ln.strip() and not ln.startswith("[Gloo]")]
+    def ours(text):
+        # gloo's C++ side prints "[Gloo] Rank i is connected to ... peer ranks ..." to stdout at
+        # start-up, one message per local device, and two of them can interleave mid-line.
+        noise = ("[Gloo]", "peer ranks")
+        return [ln for ln in text.splitlines() if ln.strip() and not any(n in ln for n in noise)]
 
     lines = ours(res[0][0])
     assert len(lines) == 1, res[0][0]

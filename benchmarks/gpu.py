@@ -8,7 +8,7 @@ Usage (on the lent machine, e.g. ``timeout 480 python benchmarks/gpu.py``)::
 For the ``inertial`` formulation with the per-throw step rule (``auto``, the batch
 default) and at a fixed 2.5 ms, float32, on the two release sets of
 ``throughput.py`` (``sweet``, ``ga``): trajectories/s per batch size and per
-chunking (each device's share split into K chunks after sorting by step; K = 1
+chunking (each device's share split into K chunks after sorting by expected step count; K = 1
 is one vmapped while loop per device), compile time, device memory, and the
 worst distance error on the 200 releases cached in
 ``benchmarks/results/reference_cache.npz`` (diffrax float64; nothing is

@@ -70,6 +70,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from .variables import GA_HIGH, GA_LOW, InputError, index
+from .vec3 import Vec3
 
 __all__ = [
     "COLUMNS",
@@ -85,6 +86,7 @@ __all__ = [
     "prepare",
     "coefficients",
     "aero_forces_moments",
+    "forces_moments",
 ]
 
 COLUMNS = ("d_fca_mm", "r_mr_mm", "thk_mm", "w_mm", "aoa_deg", "cd", "cl", "cm")
@@ -389,21 +391,6 @@ def prepare(model: AeroModel, x_si) -> Curve:
     )
 
 
-def _lookup_uniform(aoa_grid, values, a):
-    """Linear interpolation on a uniform grid, as a sum of hat functions.
-
-    ``Σ_k max(0, 1 - |s - k|) values[k]`` with ``s = (a - a_0)/Δa``: the same
-    piecewise-linear interpolant as index arithmetic, but gather-free, so a
-    vmapped batch (each throw with its own blended curve) vectorizes.
-    """
-    a0 = aoa_grid[0]
-    da = aoa_grid[1] - aoa_grid[0]
-    s = jnp.clip((a - a0) / da, 0.0, aoa_grid.shape[0] - 1.0)
-    k = jnp.arange(aoa_grid.shape[0], dtype=values.dtype)
-    hat = jnp.maximum(0.0, 1.0 - jnp.abs(s - k))
-    return hat @ values
-
-
 def natural_spline_matrix(grid):
     """``S: float[A, A]`` with ``z = S y`` the second derivatives at the nodes of the
     natural cubic spline through ``(grid, y)`` (``z_0 = z_{A-1} = 0``). Traceable.
@@ -429,9 +416,10 @@ def _segment(aoa_grid, a, uniform: bool):
     """Index i of the grid interval holding ``a`` (clipped to the grid) and its fraction t."""
     n = aoa_grid.shape[0]
     a = jnp.clip(a, aoa_grid[0], aoa_grid[-1])
-    if uniform:
+    if uniform:  # index arithmetic; the fraction without a gather from the grid
         s = (a - aoa_grid[0]) / (aoa_grid[1] - aoa_grid[0])
-        i = jnp.clip(jnp.floor(s), 0, n - 2).astype(jnp.int32)
+        i = jnp.clip(jnp.floor(s), 0, n - 2)
+        return i.astype(jnp.int32), s - i
     else:
         i = jnp.clip(jnp.searchsorted(aoa_grid, a, side="right") - 1, 0, n - 2)
     return i, (a - aoa_grid[i]) / (aoa_grid[i + 1] - aoa_grid[i])
@@ -448,8 +436,14 @@ def _lookup_spline(aoa_grid, values, d2, a, uniform: bool = True):
     return u * values[i] + t * values[i + 1] + (h * h / 6) * ((u**3 - u) * d2[i] + (t**3 - t) * d2[i + 1])
 
 
-def _lookup_search(aoa_grid, values, a):
-    i, t = _segment(aoa_grid, a, uniform=False)
+def _lookup_linear(aoa_grid, values, a, uniform: bool = True):
+    """Piecewise-linear interpolation of ``values: float[A, 3]`` on ``aoa_grid`` at ``a``.
+
+    Index arithmetic on a uniform grid (a search otherwise), then two row gathers:
+    vmapped, each throw reads its own blended curve. (A gather-free sum of hat
+    functions over all A nodes measured slower in the batch kernel.)
+    """
+    i, t = _segment(aoa_grid, a, uniform)
     return values[i] * (1 - t) + values[i + 1] * t
 
 
@@ -471,13 +465,18 @@ def coefficients(model: AeroModel, curve: Curve, alpha_deg, separated=False):
     ``separated`` selects the falling branch when hysteresis is on.
     Returns ``float[3]``.
     """
+    return jnp.stack(_coefficients3(model, curve, alpha_deg, separated))
+
+
+def _coefficients3(model: AeroModel, curve: Curve, alpha_deg, separated=False):
+    """:func:`coefficients` as three scalars ``(cd, cl, cm)``. CD is even in the AoA,
+    CL and CM odd (the table holds AoA >= 0)."""
     a = jnp.abs(alpha_deg)
     sgn = jnp.where(alpha_deg < 0, -1.0, 1.0).astype(jnp.result_type(alpha_deg))
 
     def look(values, d2=None):
         if model.method == "smooth":
-            f = _lookup_uniform if model.table.uniform else _lookup_search
-            return f(curve.aoa_deg, values, a)
+            return _lookup_linear(curve.aoa_deg, values, a, model.table.uniform)
         if model.method == "spline":
             return _lookup_spline(curve.aoa_deg, values, d2, a, model.table.uniform)
         return _eq16(curve.geo_d2, curve.case_aoa, values, a)
@@ -485,11 +484,7 @@ def coefficients(model: AeroModel, curve: Curve, alpha_deg, separated=False):
     c = look(curve.rising, curve.rising_d2)
     if model.hysteresis:
         c = jnp.where(separated, look(curve.falling, curve.falling_d2), c)
-    return c * jnp.stack([jnp.ones_like(sgn), sgn, sgn])
-
-
-def _safe_norm(v):
-    return jnp.sqrt(jnp.sum(v * v, axis=-1) + _NORM_EPS**2)
+    return c[0], c[1] * sgn, c[2] * sgn
 
 
 def aero_forces_moments(model: AeroModel, curve: Curve, v_rel, n, rho, w, separated=False):
@@ -504,17 +499,27 @@ def aero_forces_moments(model: AeroModel, curve: Curve, v_rel, n, rho, w, separa
     Returns:
         ``(force float[3] [N], moment float[3] [N m], alpha_deg)``.
     """
-    wn = jnp.dot(v_rel, n)
-    vp = v_rel - wn * n
-    h = _safe_norm(vp)
-    speed = _safe_norm(v_rel)
-    alpha = jnp.arctan2(wn, h)
-    cd, cl, cm = coefficients(model, curve, jnp.degrees(alpha), separated)
-    area = jnp.pi * (0.5 * w) ** 2
-    qs = 0.5 * rho * area  # times |v|^2 below
-    e = vp / h
+    f, m, alpha = forces_moments(model, curve, Vec3.of(v_rel), Vec3.of(n), rho, w, separated)
+    return f.array(), m.array(), alpha
+
+
+def forces_moments(model: AeroModel, curve: Curve, v_rel: Vec3, n: Vec3, rho, w, separated=False):
+    """:func:`aero_forces_moments` on :class:`~discus_jax.vec3.Vec3` components (the batch
+    kernel's form; formulas in the module docstring).
+
+    Returns ``(force Vec3 [N], moment Vec3 [N m], alpha_deg)``.
+    """
+    wn = v_rel.dot(n)
+    vp = v_rel - n.scale(wn)
+    h = jnp.sqrt(vp.norm2() + _NORM_EPS**2)
+    speed = jnp.sqrt(v_rel.norm2() + _NORM_EPS**2)
+    alpha_deg = jnp.degrees(jnp.arctan2(wn, h))
+    cd, cl, cm = _coefficients3(model, curve, alpha_deg, separated)
+    qs = 0.5 * rho * (jnp.pi * (0.5 * w) ** 2)  # times |v|^2 below
+    e = vp.scale(1.0 / h)
     sin_a, cos_a = wn / speed, h / speed
-    drag = -qs * cd * speed * v_rel
-    lift = qs * cl * speed**2 * (sin_a * e - cos_a * n)
-    moment = qs * w * cm * speed**2 * jnp.cross(n, e)
-    return drag + lift, moment, jnp.degrees(alpha)
+    q_v2 = qs * speed * speed
+    drag = v_rel.scale(-qs * cd * speed)
+    lift = e.scale(sin_a).axpy(-cos_a, n).scale(q_v2 * cl)
+    moment = n.cross(e).scale(q_v2 * w * cm)
+    return drag + lift, moment, alpha_deg

@@ -27,7 +27,7 @@ import numpy as np
 from jax.sharding import Mesh, PartitionSpec
 
 from . import aero as _aero
-from .integrate import DEFAULT_T_MAX, Flight, StepRule, resolve_dt, simulate, step_for
+from .integrate import DEFAULT_T_MAX, Flight, StepRule, expected_steps, resolve_dt, simulate
 from .variables import Conditions, to_si
 
 __all__ = [
@@ -95,17 +95,18 @@ def sharded_simulate(
 
     Use inside ``jax.jit``. Pads B to a multiple of the device count with copies
     of row 0 and trims the result. Returns :class:`Flight` with ``float[B]`` fields.
-    With the per-throw step (``dt="auto"``, the ``inertial`` default) each device
-    sorts its throws by step before chunking, so that a chunk's while loop is not
-    held up by one small-step throw among large-step ones.
+    Each device sorts its throws by their estimated step count
+    (:func:`~discus_jax.integrate.expected_steps`: vacuum flight time over the step)
+    before chunking, so that a chunk's while loop, which runs until its last throw
+    lands, is not held up by one long or small-step throw among short ones
+    (``benchmarks/README.md``: lane-steps executed per useful step).
     """
     dt = resolve_dt(dt, formulation, aero)
 
     def one(xi):
         return simulate(xi, conditions, aero, dt=dt, t_max=t_max, formulation=formulation, loop="while")
 
-    key = (lambda xi: step_for(to_si(xi), conditions, dt)) if isinstance(dt, StepRule) else None
-    return map_sharded(one, x, mesh=mesh, chunk=chunk, sort_key=key)
+    return map_sharded(one, x, mesh=mesh, chunk=chunk, sort_key=lambda xi: expected_steps(to_si(xi), conditions, dt))
 
 
 def map_sharded(

@@ -25,7 +25,10 @@
     rotated exactly and the slow remainder ``((H - H0) × n)/I_L``.
 
 Both right-hand sides are pure functions ``rhs(y, params, separated) -> (dy, alpha_deg)``
-of one trajectory; batching is applied by the caller.
+of one trajectory; batching is applied by the caller. The ``inertial`` one is written
+once, on :class:`InertialState` (components as separate scalars, the form the batch
+kernel integrates: :mod:`discus_jax.vec3` says why), and :func:`inertial_rhs` is its
+``float[12]`` view for the diffrax reference and the adaptive solver.
 """
 
 from __future__ import annotations
@@ -38,8 +41,18 @@ import jax.numpy as jnp
 from . import aero as _aero
 from .rotations import euler_to_quat, quat_derivative, quat_to_dcm
 from .variables import Conditions, index, longitudinal_inertia
+from .vec3 import Vec3
 
-__all__ = ["FlightParams", "flight_params", "initial_state", "body_rhs", "inertial_rhs", "RHS"]
+__all__ = [
+    "FlightParams",
+    "InertialState",
+    "flight_params",
+    "initial_state",
+    "body_rhs",
+    "inertial_derivative",
+    "inertial_rhs",
+    "RHS",
+]
 
 _I = {n: index(n) for n in ("gamma", "chi", "yaw", "pitch", "roll", "p", "q", "r", "i_t", "mass", "w")}
 
@@ -124,26 +137,60 @@ def body_rhs(y, p: FlightParams, separated=False):
     return jnp.concatenate([dpos, jnp.stack([du, dv, dw, dp, dq, dr]), dquat]), alpha
 
 
-def inertial_rhs(y, p: FlightParams, separated=False, h0=None):
-    """Spin-phase-free form of eqs (5)-(15) (module docstring). ``y: float[12]``.
+class InertialState(NamedTuple):
+    """State of the ``inertial`` formulation as :class:`~discus_jax.vec3.Vec3` components:
+    position, velocity, angular momentum H and symmetry axis n (inertial frame, SI).
 
-    Returns ``(dy/dt, AoA deg)``. With ``h0`` (the angular momentum about which the
-    integrator rotates n exactly) the n-part of dy/dt is only the slow remainder
+    The batch kernel's form (each component a scalar; ``float[B]`` once vmapped,
+    so all operations stay elementwise); :meth:`array` / :meth:`of` convert to and
+    from the ``float[12]`` layout of the module docstring.
+    """
+
+    pos: Vec3
+    vel: Vec3
+    h: Vec3
+    n: Vec3
+
+    @staticmethod
+    def of(y) -> "InertialState":
+        return InertialState(Vec3.of(y[0:3]), Vec3.of(y[3:6]), Vec3.of(y[6:9]), Vec3.of(y[9:12]))
+
+    def array(self):
+        return jnp.concatenate([v.array() for v in self], axis=-1)
+
+
+def inertial_derivative(s: InertialState, p: FlightParams, separated=False, h0: Vec3 | None = None):
+    """Spin-phase-free form of eqs (5)-(15) (module docstring) on :class:`InertialState`.
+
+    ``d pos = vel``, ``d vel = F/m + g e_z``, ``dH = M``, ``dn = ((H - h0) × n) / I_L``
+    (``h0 = None``: the full ``(H × n) / I_L``; with h0, the angular momentum about
+    which the integrator rotates n exactly, only the slow remainder).
+
+    Returns ``(derivative InertialState, AoA deg)``.
+    """
+    v_rel = s.vel - Vec3.of(p.wind)
+    if p.model.enabled:
+        f_a, m_a, alpha = _aero.forces_moments(p.model, p.curve, v_rel, s.n, p.rho, p.w, separated)
+    else:
+        wn = v_rel.dot(s.n)
+        alpha = jnp.degrees(jnp.arctan2(wn, jnp.sqrt((v_rel - s.n.scale(wn)).norm2() + 1e-18)))
+        zero = jnp.zeros_like(wn)
+        f_a = m_a = Vec3(zero, zero, zero)
+    inv_m = 1.0 / p.mass
+    dvel = Vec3(f_a.x * inv_m, f_a.y * inv_m, f_a.z * inv_m + p.g)
+    slow = s.h if h0 is None else s.h - h0
+    dn = slow.cross(s.n).scale(1.0 / p.i_l)
+    return InertialState(s.vel, dvel, m_a, dn), alpha
+
+
+def inertial_rhs(y, p: FlightParams, separated=False, h0=None):
+    """:func:`inertial_derivative` on the ``float[12]`` layout: ``y -> (dy/dt, AoA deg)``.
+
+    With ``h0: float[3]`` the n-part of dy/dt is only the slow remainder
     ``((H - h0) × n) / I_L``; without it, the full ``(H × n) / I_L``.
     """
-    vel, hvec, n = y[3:6], y[6:9], y[9:12]
-    v_rel = vel - p.wind
-    if p.model.enabled:
-        f_a, m_a, alpha = _aero.aero_forces_moments(p.model, p.curve, v_rel, n, p.rho, p.w, separated)
-    else:
-        f_a, m_a = jnp.zeros(3, y.dtype), jnp.zeros(3, y.dtype)
-        wn = jnp.dot(v_rel, n)
-        alpha = jnp.degrees(jnp.arctan2(wn, jnp.sqrt(jnp.sum((v_rel - wn * n) ** 2) + 1e-18)))
-    gvec = jnp.stack([jnp.zeros_like(p.g), jnp.zeros_like(p.g), p.g])
-    dvel = f_a / p.mass + gvec
-    slow = hvec if h0 is None else hvec - h0
-    dn = jnp.cross(slow, n) / p.i_l
-    return jnp.concatenate([vel, dvel, m_a, dn]), alpha
+    d, alpha = inertial_derivative(InertialState.of(y), p, separated, None if h0 is None else Vec3.of(h0))
+    return d.array(), alpha
 
 
 RHS = {"body": body_rhs, "inertial": inertial_rhs}

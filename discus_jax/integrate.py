@@ -37,8 +37,8 @@ import jax
 import jax.numpy as jnp
 
 from . import aero as _aero
-from .dynamics import RHS, flight_params, initial_state
-from .rotations import axis_angle_matrix
+from .dynamics import RHS, InertialState, flight_params, inertial_derivative, initial_state
+from .rotations import rodrigues_coefficients, rotate_about
 from .variables import Conditions, index, to_si
 
 __all__ = [
@@ -51,6 +51,8 @@ __all__ = [
     "resolve_dt",
     "simulate",
     "step_for",
+    "expected_steps",
+    "vacuum_flight_time",
     "DEFAULT_DT",
     "DEFAULT_T_MAX",
     "hermite_ground_contact",
@@ -133,7 +135,7 @@ class Trajectory(NamedTuple):
     """
 
     t: jax.Array
-    y: jax.Array
+    y: object  # float[13] (body) or InertialState (inertial)
     valid: jax.Array
 
 
@@ -154,7 +156,7 @@ class Flight(NamedTuple):
 
     distance: jax.Array
     x: jax.Array
-    y: jax.Array
+    y: object  # float[13] (body) or InertialState (inertial)
     flight_time: jax.Array
     landed: jax.Array
     in_sector: jax.Array
@@ -166,11 +168,11 @@ class Flight(NamedTuple):
 
 class _Carry(NamedTuple):
     step: jax.Array
-    y: jax.Array
-    dy: jax.Array
-    y_prev: jax.Array  # state and derivative at the start of the last step, for the
-    dy_prev: jax.Array  # ground-contact interpolation done once after the loop
-    comp: jax.Array  # Kahan compensation of the state sum
+    y: object  # float[13] (body) or InertialState (inertial)
+    dy: object
+    y_prev: object  # state and derivative at the start of the last step, for the
+    dy_prev: object  # ground-contact interpolation done once after the loop
+    comp: object  # Kahan compensation of the state sum
     separated: jax.Array
     zmin: jax.Array
     landed: jax.Array
@@ -220,41 +222,51 @@ def _rk4(f, y, k1, h):
 
 
 def _kahan_add(y, incr, comp):
-    """Compensated ``y + incr``: returns ``(sum, new compensation)``.
+    """Compensated ``y + incr`` on matching pytrees: returns ``(sum, new compensation)``.
 
     With positions of ~80 m, float32 rounding of each step's increment (ULP ≈ 8e-6 m)
     would accumulate to millimetres over thousands of steps; Kahan summation keeps
     the accumulated rounding at a few ULP.
     """
-    a = incr - comp
-    t = y + a
-    return t, (t - y) - a
+    a = jax.tree_util.tree_map(lambda i, c: i - c, incr, comp)
+    t = jax.tree_util.tree_map(lambda y_, a_: y_ + a_, y, a)
+    return t, jax.tree_util.tree_map(lambda t_, y_, a_: (t_ - y_) - a_, t, y, a)
 
 
-def _lawson_rk4(f, y, k1, h, i_l):
+def _axpy(y, k, d):
+    """``y + k d`` on matching pytrees."""
+    return jax.tree_util.tree_map(lambda a, b: a + k * b, y, d)
+
+
+def _lawson_rk4(f, y: InertialState, k1: InertialState, h, i_l):
     """One integrating-factor RK4 step of the ``inertial`` formulation.
 
     ``f(y, h0)`` returns dy/dt with the n-part reduced to the slow remainder
-    ``((H - h0) × n)/I_L`` (see :func:`discus_jax.dynamics.inertial_rhs`). With
-    ``E(τ) = exp(τ [h0/I_L ×])`` and ``n = E(τ) m``, classical RK4 is applied to
-    ``(pos, vel, H, m)``, whose derivative is ``(dpos, dvel, dH, E(τ)^T slow)``.
-    Returns the increment of ``(pos, vel, H, m)`` and ``E(h)``; the caller adds it
-    and rotates m into n.
+    ``((H - h0) × n)/I_L`` (:func:`discus_jax.dynamics.inertial_derivative`). With
+    ``E(τ) = exp(τ [ω0 ×])``, ``ω0 = h0/I_L`` (h0 the step's initial H) and
+    ``n = E(τ) m``, classical RK4 is applied to ``(pos, vel, H, m)``, whose
+    derivative is ``(dpos, dvel, dH, E(τ)^T slow)``; E is applied to vectors by
+    Rodrigues' formula (:func:`~discus_jax.rotations.rotate_about`).
+
+    Returns the increment of ``(pos, vel, H, m)`` and the function ``m -> n = E(h) m``.
     """
-    h0 = y[6:9]
-    omega = h0 / i_l
-    e_half = axis_angle_matrix(omega, 0.5 * h)
-    e_full = axis_angle_matrix(omega, h)
+    h0 = y.h
+    omega = h0.scale(1.0 / i_l)
+    w2 = omega.norm2()
+    ab_half = rodrigues_coefficients(w2, 0.5 * h)
+    ab_full = rodrigues_coefficients(w2, h)
 
-    def g(ym, e):
-        dy = f(ym.at[9:12].set(e @ ym[9:12]), h0)
-        return dy.at[9:12].set(e.T @ dy[9:12])
+    def g(ym, ab):
+        a, b = ab
+        d = f(ym._replace(n=rotate_about(omega, a, b, ym.n)), h0)
+        return d._replace(n=rotate_about(omega, -a, b, d.n))
 
-    k1 = k1.at[9:12].set(0.0)  # (H - H0) = 0 at the start of the step
-    k2 = g(y + 0.5 * h * k1, e_half)
-    k3 = g(y + 0.5 * h * k2, e_half)
-    k4 = g(y + h * k3, e_full)
-    return (h / 6) * (k1 + 2 * k2 + 2 * k3 + k4), e_full
+    k1 = k1._replace(n=jax.tree_util.tree_map(jnp.zeros_like, k1.n))  # (H - H0) = 0 at the start
+    k2 = g(_axpy(y, 0.5 * h, k1), ab_half)
+    k3 = g(_axpy(y, 0.5 * h, k2), ab_half)
+    k4 = g(_axpy(y, h, k3), ab_full)
+    incr = jax.tree_util.tree_map(lambda a, b, c, d: (h / 6) * (a + 2 * (b + c) + d), k1, k2, k3, k4)
+    return incr, lambda m: rotate_about(omega, ab_full[0], ab_full[1], m)
 
 
 def step_for(x_si, conditions: Conditions = Conditions(), rule: StepRule = AUTO_STEP):
@@ -273,6 +285,27 @@ def step_for(x_si, conditions: Conditions = Conditions(), rule: StepRule = AUTO_
     for _ in range(int(round(math.log2(rule.h_max / rule.h_min)))):
         h = jnp.where(w_eff * (2 * h) <= rule.turn_rad, 2 * h, h)
     return h
+
+
+def vacuum_flight_time(x_si, conditions: Conditions = Conditions()):
+    """Time [s] for the release point to reach the ground in vacuum (no aerodynamic force)::
+
+        Z(t) = Z_0 - V sinγ t + g t²/2 = 0   ->   t = (V sinγ + sqrt(V² sin²γ - 2 g Z_0)) / g
+
+    (Z_E down, Z_0 < 0 above ground). A cheap estimate of the real flight time for
+    ordering a batch by cost (:func:`expected_steps`); it correlates with it at
+    r = 0.92 over the GA box and 0.70 near the sweet spot (lift stretches flights).
+    """
+    vz = conditions.speed * jnp.sin(x_si[index("gamma")])
+    return (vz + jnp.sqrt(vz * vz - 2 * conditions.g * min(conditions.release[2], 0.0))) / conditions.g
+
+
+def expected_steps(x_si, conditions: Conditions = Conditions(), dt: float | StepRule = AUTO_STEP):
+    """Estimated step count of one throw: :func:`vacuum_flight_time` over its step (fixed
+    ``dt`` [s] or :func:`step_for`). The batch simulator sorts each device's throws by it,
+    so that a vmapped chunk's while loop, which runs to its longest throw, wastes little."""
+    h = step_for(x_si, conditions, dt) if isinstance(dt, StepRule) else dt
+    return vacuum_flight_time(x_si, conditions) / h
 
 
 def throw_inputs(x, conditions: Conditions, aero: _aero.AeroModel, *, without_hysteresis: str | None = None):
@@ -362,10 +395,20 @@ def simulate(
         h = jnp.asarray(dt, dtype)
         n_steps = max_steps = int(math.ceil(t_max / dt))
 
-    def f(y, sep):
-        return rhs(y, params, sep)
+    if formulation == "inertial":  # the state as Vec3 components: elementwise once vmapped
 
-    y0 = initial_state(x_si, conditions, formulation)
+        def f(y, sep, h0=None):
+            return inertial_derivative(y, params, sep, h0)
+
+        y0 = InertialState.of(initial_state(x_si, conditions, formulation))
+        z_of, pos_of, flat = (lambda y: y.pos.z), (lambda y: y.pos.array()), (lambda y: y.array())
+    else:
+
+        def f(y, sep):
+            return rhs(y, params, sep)
+
+        y0 = initial_state(x_si, conditions, formulation)
+        z_of, pos_of, flat = (lambda y: y[2]), (lambda y: y[0:3]), (lambda y: y)
     sep0 = jnp.asarray(False)
     dy0, alpha0 = f(y0, sep0)
 
@@ -384,15 +427,16 @@ def simulate(
         if formulation == "body":
             y1, comp = _kahan_add(y, _rk4(lambda yy: f(yy, sep)[0], y, k1, h), c.comp)
         else:
-            incr, e_full = _lawson_rk4(lambda yy, h0: rhs(yy, params, sep, h0)[0], y, k1, h, params.i_l)
+            incr, m_to_n = _lawson_rk4(lambda yy, h0: f(yy, sep, h0)[0], y, k1, h, params.i_l)
             y1, comp = _kahan_add(y, incr, c.comp)
-            y1 = y1.at[9:12].set(e_full @ y1[9:12])  # m -> n; its compensation is dropped
-            comp = comp.at[9:12].set(0.0)
+            y1 = y1._replace(n=m_to_n(y1.n))  # m -> n; its compensation is dropped
+            comp = comp._replace(n=jax.tree_util.tree_map(jnp.zeros_like, comp.n))
         dy1, alpha1 = f(y1, sep)
         sep1 = update_flow(sep, alpha1)
         if hysteresis:
             dy1, _ = f(y1, sep1)
-        hit = y1[2] >= 0
+        z1 = z_of(y1)
+        hit = z1 >= 0
         return _Carry(
             step=c.step + 1,
             y=y1,
@@ -401,13 +445,12 @@ def simulate(
             dy_prev=k1,
             comp=comp,
             separated=sep1,
-            zmin=jnp.minimum(c.zmin, jnp.where(hit, 0.0, y1[2])),
+            zmin=jnp.minimum(c.zmin, jnp.where(hit, 0.0, z1)),
             landed=hit,
         )
 
-    c0 = _Carry(
-        jnp.asarray(0, jnp.int32), y0, dy0, y0, dy0, jnp.zeros_like(y0), sep0, jnp.minimum(y0[2], 0.0), jnp.asarray(False)
-    )
+    zeros = jax.tree_util.tree_map(jnp.zeros_like, y0)
+    c0 = _Carry(jnp.asarray(0, jnp.int32), y0, dy0, y0, dy0, zeros, sep0, jnp.minimum(z_of(y0), 0.0), jnp.asarray(False))
 
     traj = None
     if loop == "while":
@@ -417,20 +460,21 @@ def simulate(
         def body(c, _):
             live = ~(c.landed | (c.step >= max_steps))
             c = jax.lax.cond(live, advance, lambda c: c, c)
-            return c, ((c.y, live & ~c.landed) if record else None)
+            return c, ((flat(c.y), live & ~c.landed) if record else None)
 
         c, rec = jax.lax.scan(body, c0, None, length=n_steps)
         if record:
-            ys = jnp.concatenate([y0[None], rec[0]], axis=0)
+            ys = jnp.concatenate([flat(y0)[None], rec[0]], axis=0)
             valid = jnp.concatenate([jnp.array([True]), rec[1]])
             traj = Trajectory(t=jnp.arange(n_steps + 1, dtype=dtype) * h, y=ys, valid=valid)
 
     # Ground contact inside the last step (cubic Hermite, O(h^4)).
-    s, point = hermite_ground_contact(c.y_prev[0:3], c.dy_prev[0:3], c.y[0:3], c.dy[0:3], h)
+    p1 = pos_of(c.y)
+    s, point = hermite_ground_contact(pos_of(c.y_prev), pos_of(c.dy_prev), p1, pos_of(c.dy), h)
     t_end = c.step.astype(dtype) * h
     t_land = jnp.where(c.landed, t_end - (1.0 - s) * h, t_end)
-    x_land = jnp.where(c.landed, point[0], c.y[0])
-    y_land = jnp.where(c.landed, point[1], c.y[1])
+    x_land = jnp.where(c.landed, point[0], p1[0])
+    y_land = jnp.where(c.landed, point[1], p1[1])
     return landing_outputs(conditions, c.landed, x_land, y_land, t_land, -c.zmin, alpha0, traj)
 
 

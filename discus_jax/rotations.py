@@ -20,6 +20,8 @@ __all__ = [
     "quat_derivative",
     "dcm_to_euler",
     "axis_angle_matrix",
+    "rodrigues_coefficients",
+    "rotate_about",
 ]
 
 
@@ -102,10 +104,7 @@ def axis_angle_matrix(omega, tau):
 
         R = I + τ sinc(θ) [ω×] + (τ²/2) sinc²(θ/2) [ω×]²,   θ = |ω| τ, sinc(x) = sin(x)/x
     """
-    w2 = jnp.sum(omega * omega, axis=-1)
-    theta = jnp.sqrt(w2 + 1e-30) * tau
-    a = tau * jnp.sinc(theta / jnp.pi)
-    b = 0.5 * tau**2 * jnp.sinc(theta / (2 * jnp.pi)) ** 2
+    a, b = rodrigues_coefficients(jnp.sum(omega * omega, axis=-1), tau)
     wx, wy, wz = omega[..., 0], omega[..., 1], omega[..., 2]
     z = jnp.zeros_like(wx)
     k = jnp.stack(
@@ -113,3 +112,21 @@ def axis_angle_matrix(omega, tau):
     )
     eye = jnp.eye(3, dtype=omega.dtype)
     return eye + a[..., None, None] * k + b[..., None, None] * (k @ k)
+
+
+def rodrigues_coefficients(w2, tau):
+    """``(a, b)`` of Rodrigues' formula ``exp(τ [ω×]) = I + a [ω×] + b [ω×]²`` from ``w2 = |ω|²``::
+
+        a = τ sinc(θ),   b = (τ²/2) sinc²(θ/2),   θ = |ω| τ,   sinc(x) = sin(x)/x
+
+    (smooth in values and gradients at ω = 0).
+    """
+    theta = jnp.sqrt(w2 + 1e-30) * tau
+    return tau * jnp.sinc(theta / jnp.pi), 0.5 * tau**2 * jnp.sinc(theta / (2 * jnp.pi)) ** 2
+
+
+def rotate_about(omega, a, b, v):
+    """``exp(τ [ω×]) v = v + a ω×v + b ω×(ω×v)`` for :class:`~discus_jax.vec3.Vec3` ``omega, v``,
+    with ``(a, b)`` from :func:`rodrigues_coefficients` (``(-a, b)`` gives the inverse rotation)."""
+    c1 = omega.cross(v)
+    return v.axpy(a, c1).axpy(b, omega.cross(c1))

@@ -636,3 +636,34 @@ def test_auto_step_respects_t_max_and_records():
     assert float(tr.t[1] - tr.t[0]) == pytest.approx(integrate.AUTO_STEP.h_max)
     n_valid = int(np.sum(np.asarray(tr.valid)))
     assert abs(n_valid * integrate.AUTO_STEP.h_max - float(fl.flight_time)) < integrate.AUTO_STEP.h_max
+
+
+def test_vacuum_flight_time_and_expected_steps():
+    """The batch's cost estimate: vacuum flight time (closed form) over the throw's step."""
+    for x in VAC_DESIGNS:
+        xs = V.to_si(jnp.asarray(x))
+        t = float(integrate.vacuum_flight_time(xs, COND))
+        assert t == pytest.approx(_closed_form(x)[2], rel=1e-12)
+        h = float(integrate.step_for(xs, COND))
+        assert float(integrate.expected_steps(xs, COND, integrate.AUTO_STEP)) == pytest.approx(t / h, rel=1e-12)
+        assert float(integrate.expected_steps(xs, COND, 0.002)) == pytest.approx(t / 0.002, rel=1e-12)
+
+
+def test_rotate_about_equals_matrix_exponential():
+    """Rodrigues on Vec3 components (the Lawson step's E(τ) v) against expm(τ [ω×]) v."""
+    from jax.scipy.linalg import expm
+
+    from discus_jax.vec3 import Vec3
+
+    rng = np.random.default_rng(5)
+    for scale in (0.0, 1e-6, 1.0, 80.0):
+        om, v = rng.normal(size=3) * scale, rng.normal(size=3)
+        for tau in (0.0025, 0.02, 0.1):
+            k = np.array([[0, -om[2], om[1]], [om[2], 0, -om[0]], [-om[1], om[0], 0]])
+            want = np.asarray(expm(jnp.asarray(tau * k))) @ v
+            a, b = rotations.rodrigues_coefficients(jnp.sum(jnp.asarray(om) ** 2), tau)
+            got = rotations.rotate_about(Vec3.of(jnp.asarray(om)), a, b, Vec3.of(jnp.asarray(v))).array()
+            np.testing.assert_allclose(np.asarray(got), want, atol=1e-12)
+            back = rotations.rotate_about(Vec3.of(jnp.asarray(om)), -a, b, Vec3.of(jnp.asarray(want))).array()
+            np.testing.assert_allclose(np.asarray(back), v, atol=1e-12)
+            np.testing.assert_allclose(np.asarray(rotations.axis_angle_matrix(jnp.asarray(om), tau)) @ v, want, atol=1e-12)

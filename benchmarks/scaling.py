@@ -1,0 +1,200 @@
+"""Scaling study: how the batch simulator's time grows with Monte-Carlo samples,
+flight time and the chunk layout, and where it stops being linear.
+
+Usage::
+
+    python benchmarks/scaling.py [--quick] [--out PATH]
+
+Three parts, each on the package defaults (``inertial``, ``dt="auto"``, float32,
+chunk 256, 2 forced CPU devices):
+
+1. ``mc``: one robust evaluation (:func:`discus_jax.robustness.make_robust_evaluator`,
+   the optimizer's per-generation call) of ``pop = 500`` candidates with
+   ``n = 2 ... 100`` Monte-Carlo samples each, i.e. ``pop x (1 + n)`` trajectories,
+   for the population near the sweet spot and spread over the GA box. Reports the
+   wall time, trajectories/s and the time per trajectory relative to ``n = 50``.
+2. ``flight``: the sweet-spot set (16,384 releases) with the flight cut at
+   ``t_max = 0.5 ... 4 s`` (every throw still airborne runs to t_max) and at the
+   full 12 s; and with the release speed changed (18 ... 30 m/s), which changes the
+   real flight time. Reports time per call, mean flight time and the cost per
+   executed lane-step.
+3. ``chunks``: how many lane-steps a chunked while loop executes per useful step
+   (each vmapped chunk runs until its last throw lands) when each device's throws
+   are left in input order, sorted by step, or sorted by the estimated step count
+   (:func:`discus_jax.integrate.expected_steps`, the package's choice), computed
+   from the real flight times (no timing), and the measured throughput of the
+   three orders.
+
+Timings: median of 3 calls after a compile call. Printed and written as JSON
+(default ``benchmarks/results/scaling_<host>.json``; ``..._quick.json`` with ``--quick``).
+"""
+
+from __future__ import annotations
+
+from discus_jax.batch import DEFAULT_CHUNK, use_cpu_devices  # noqa: I001
+
+use_cpu_devices(2)
+
+import argparse  # noqa: E402
+import os  # noqa: E402
+import platform  # noqa: E402
+import statistics  # noqa: E402
+import sys  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import jax  # noqa: E402
+import jax.numpy as jnp  # noqa: E402
+import numpy as np  # noqa: E402
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import baselines as B  # noqa: E402
+from machine import machine_info, write_json  # noqa: E402
+
+from discus_jax.batch import batch_mesh, make_batch_simulator, map_sharded  # noqa: E402
+from discus_jax.integrate import AUTO_STEP, expected_steps, simulate, step_for  # noqa: E402
+from discus_jax.robustness import make_robust_evaluator  # noqa: E402
+from discus_jax.variables import Conditions, to_si  # noqa: E402
+
+HERE = Path(__file__).resolve().parent
+RESULTS = HERE / "results"
+
+
+def timed(fn, *args, reps=3):
+    """(median wall time of ``reps`` calls after one compile call, last result)."""
+    out = fn(*args)
+    jax.block_until_ready(out)
+    ts = []
+    for _ in range(reps):
+        t0 = time.perf_counter()
+        out = fn(*args)
+        jax.block_until_ready(out)
+        ts.append(time.perf_counter() - t0)
+    return statistics.median(ts), out
+
+
+def steps_of(X, flight_time, conditions=Conditions()):
+    h = np.asarray(jax.vmap(lambda x: step_for(to_si(x), conditions, AUTO_STEP))(jnp.asarray(X, jnp.float32)))
+    return np.ceil(np.asarray(flight_time) / h), h
+
+
+def part_mc(sets, pop, ns):
+    out = {}
+    for sname, pool in sets.items():
+        X = pool[:pop].astype(np.float32)
+        rows = {}
+        for n in ns:
+            ev = make_robust_evaluator(n=n)
+            t, _ = timed(ev, X, jax.random.key(0))
+            thr = pop * (1 + n)
+            rows[str(n)] = {"trajectories": thr, "seconds": t, "traj_per_s": thr / t}
+            print(f"  mc {sname:5s} pop {pop} n {n:4d}: {thr:7d} throws  {t:7.3f} s  {thr / t:9.0f} traj/s", flush=True)
+        ref = rows.get("50", rows[str(ns[-1])])
+        for r in rows.values():
+            r["time_per_traj_vs_n50"] = (r["seconds"] / r["trajectories"]) / (ref["seconds"] / ref["trajectories"])
+        out[sname] = rows
+    return out
+
+
+def part_flight(X, t_maxes, speeds):
+    out = {"t_max": {}, "speed": {}}
+    X = X.astype(np.float32)
+    for tm in t_maxes:
+        sim = make_batch_simulator(t_max=tm)
+        t, fl = timed(sim, X)
+        ft = np.asarray(fl.flight_time)
+        steps, _ = steps_of(X, ft)
+        ns = t / steps.sum() * 1e9 * 2  # 2 devices: core-ns per useful lane-step
+        out["t_max"][str(tm)] = {"seconds": t, "mean_flight_s": float(ft.mean()), "landed": float(np.mean(fl.landed)),
+                                 "core_ns_per_step": ns}
+        print(f"  t_max {tm:5.1f} s: {t:7.3f} s  mean flight {ft.mean():5.2f} s  landed {np.mean(fl.landed):5.1%}"
+              f"  {ns:6.0f} core-ns per useful step", flush=True)
+    for v in speeds:
+        cond = Conditions(speed=v)
+        sim = make_batch_simulator(cond)
+        t, fl = timed(sim, X)
+        ft = np.asarray(fl.flight_time)
+        steps, _ = steps_of(X, ft, cond)
+        ns = t / steps.sum() * 1e9 * 2
+        out["speed"][str(v)] = {"seconds": t, "mean_flight_s": float(ft.mean()), "mean_distance_m": float(np.nanmean(fl.distance)),
+                                "core_ns_per_step": ns}
+        print(f"  speed {v:4.1f} m/s: {t:7.3f} s  mean flight {ft.mean():5.2f} s  mean distance {np.nanmean(fl.distance):6.2f} m"
+              f"  {ns:6.0f} core-ns per useful step", flush=True)
+    return out
+
+
+def _executed(steps, key, n_dev, chunk):
+    """Lane-steps a chunked while loop executes with each device's throws ordered by ``key``."""
+    n = len(steps)
+    per = -(-n // n_dev)
+    total = 0.0
+    for d in range(n_dev):
+        idx = np.arange(d * per, min((d + 1) * per, n))
+        o = idx if key is None else idx[np.argsort(key[idx], kind="stable")]
+        for k in range(0, len(o), chunk):
+            total += len(o[k:k + chunk]) * steps[o[k:k + chunk]].max()
+    return total
+
+
+def part_chunks(sets, n, chunk):
+    cond = Conditions()
+    mesh = batch_mesh()
+    keys = {
+        "input order": None,
+        "by step": lambda xi: step_for(to_si(xi), cond, AUTO_STEP),
+        "by expected steps": lambda xi: expected_steps(to_si(xi), cond, AUTO_STEP),
+    }
+    out = {}
+    for sname, pool in sets.items():
+        X = pool[:n].astype(np.float32)
+        fl = make_batch_simulator()(X)
+        steps, h = steps_of(X, fl.flight_time)
+        xs = jnp.asarray(X)
+        est = np.asarray(jax.vmap(lambda xi: expected_steps(to_si(xi), cond, AUTO_STEP))(xs))
+        host_keys = {"input order": None, "by step": h, "by expected steps": est}
+        rows = {}
+        for name, key in keys.items():
+            waste = _executed(steps, host_keys[name], mesh.devices.size, chunk) / steps.sum()
+            run = jax.jit(lambda x, key=key: map_sharded(
+                lambda xi: simulate(xi, cond, dt="auto", formulation="inertial", loop="while"),
+                x, mesh=mesh, chunk=chunk, sort_key=key).distance)
+            t, _ = timed(run, xs)
+            rows[name] = {"executed_per_useful_step": waste, "seconds": t, "traj_per_s": n / t}
+            print(f"  chunks {sname:5s} {name:18s}: {waste:5.3f} lane-steps per useful step  {n / t:8.0f} traj/s", flush=True)
+        out[sname] = rows
+    return out
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--quick", action="store_true", help="small sizes (smoke test, ~1 min)")
+    ap.add_argument("--out", type=Path, default=None)
+    a = ap.parse_args(argv)
+    quick = a.quick
+    sets = {"sweet": B.sweet_spot_releases(16384, seed=0), "ga": B.ga_box_releases(16384, seed=1)}
+    res = {"machine": machine_info(), "chunk": DEFAULT_CHUNK}
+    print(f"scaling on {res['machine']['cpu_model']} ({res['machine']['cpu_count']} cores), "
+          f"{len(jax.devices())} devices, load {os.getloadavg()[0]:.2f}", flush=True)
+    pop = 64 if quick else 500
+    ns = (2, 10) if quick else (2, 5, 10, 25, 50, 100)
+    print("1. Monte-Carlo samples (one robust evaluation of the population)", flush=True)
+    res["mc"] = part_mc(sets, pop, ns)
+    res["mc_pop"] = pop
+    print("2. flight time (sweet-spot releases)", flush=True)
+    nf = 1024 if quick else 16384
+    res["flight"] = part_flight(sets["sweet"][:nf], (1.0, 12.0) if quick else (0.5, 1.0, 2.0, 3.0, 4.0, 12.0),
+                                (22.0, 26.0) if quick else (18.0, 22.0, 26.0, 30.0))
+    res["flight_n"] = nf
+    print("3. chunk order", flush=True)
+    nc = 1024 if quick else 16384
+    res["chunks"] = part_chunks(sets, nc, DEFAULT_CHUNK)
+    res["chunks_n"] = nc
+    res["machine"]["loadavg_end"] = list(os.getloadavg())
+    name = f"scaling_{platform.node() or 'host'}{'_quick' if quick else ''}.json"
+    path = write_json(a.out or RESULTS / name, res)
+    print(f"wrote {path}  (load at end {os.getloadavg()[0]:.2f})")
+    return res
+
+
+if __name__ == "__main__":
+    main()

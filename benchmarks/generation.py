@@ -2,7 +2,7 @@
 
 Usage::
 
-    python benchmarks/generation.py [--steps 3] [--full [--generations 700]] [--out PATH]
+    python benchmarks/generation.py [--steps 3] [--full [--generations 700] [--run-dir DIR]] [--out PATH]
 
 The seed's study (section 4.1, 4.4; ``--preset paper``) is NSGA-II with a
 population of 500 and 50 Monte-Carlo perturbations per candidate for F2 (eq 18),
@@ -20,8 +20,9 @@ generation by ``run_optimization``). The 700-generation run is extrapolated as
 ``init + first step + 699 x (mean step + metrics)``.
 
 ``--full`` runs :func:`discus_jax.optimize.runner.run_optimization` for real
-(paper preset, ``--generations`` to shorten it) into a temporary folder and
-reports its wall time.
+(paper preset, ``--generations`` to shorten it) into a temporary folder (or
+``--run-dir DIR``, kept for ``experiments/front_steps.py DIR``) and reports its
+wall time.
 
 Two CPU devices are forced, as in ``throughput.py``. JSON goes to
 ``benchmarks/results/generation_<host>.json`` (``..._full.json`` with ``--full``).
@@ -68,6 +69,9 @@ def main(argv=None):
     ap.add_argument("--steps", type=int, default=3, help="timed generations after the first (compile) one")
     ap.add_argument("--full", action="store_true", help="run run_optimization (paper preset) for real")
     ap.add_argument("--generations", type=int, default=None, help="with --full: generations (default 700)")
+    ap.add_argument("--run-dir", type=Path, default=None,
+                    help="with --full: keep the run's folder here (pareto.csv, history.csv, sweet_spot.json, ...)"
+                    " instead of a temporary one")
     ap.add_argument("--out", type=Path, default=None)
     a = ap.parse_args(argv)
 
@@ -85,11 +89,13 @@ def main(argv=None):
         print(f"== run_optimization: pop {cfg.pop}, mc_samples {cfg.mc_samples}, {gens} generations "
               f"({per_gen:,} trajectories per generation), formulation {cfg.formulation}", flush=True)
         with tempfile.TemporaryDirectory() as td:
+            run_dir = a.run_dir or Path(td) / "run"
             t0 = time.perf_counter()
-            _, history, sweet = run_optimization(cfg, Path(td) / "run", progress=print)
+            _, history, sweet = run_optimization(cfg, run_dir, progress=print)
             wall = time.perf_counter() - t0
         res["full"] = {
             "config": cfg.to_json(), "wall_s": wall, "history_wall_s": history[-1][-1],
+            "run_dir": str(a.run_dir) if a.run_dir else None,
             "trajectories": per_gen * (gens + 1), "traj_per_s": per_gen * (gens + 1) / wall,
             "final_hypervolume": history[-1][1], "best_distance_m": history[-1][2],
             "sweet_spot": sweet, "meets_target": wall <= TARGET_S if gens == paper["generations"] else None,

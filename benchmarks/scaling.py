@@ -3,7 +3,7 @@ flight time and the chunk layout, and where it stops being linear.
 
 Usage::
 
-    python benchmarks/scaling.py [--quick] [--out PATH]
+    python benchmarks/scaling.py [--quick] [--parts mc,flight,chunks,kernel] [--out PATH]
 
 Three parts, each on the package defaults (``inertial``, ``dt="auto"``, float32,
 chunk 256, 2 forced CPU devices):
@@ -25,7 +25,12 @@ chunk 256, 2 forced CPU devices):
    from the real flight times (no timing), and the measured throughput of the
    three orders.
 
-Timings: median of 3 calls after a compile call. Printed and written as JSON
+4. ``kernel``: one device, ``B`` identical sweet-spot throws cut at ``t_max = 2 s``
+   (100 steps of 20 ms, no early exit): time per while-loop iteration against B,
+   which separates the fixed cost of an iteration (XLA's per-kernel dispatch) from
+   the cost per lane-step.
+
+Timings: the fastest of 5 calls after a compile call. Printed and written as JSON
 (default ``benchmarks/results/scaling_<host>.json``; ``..._quick.json`` with ``--quick``).
 """
 
@@ -38,7 +43,6 @@ use_cpu_devices(2)
 import argparse  # noqa: E402
 import os  # noqa: E402
 import platform  # noqa: E402
-import statistics  # noqa: E402
 import sys  # noqa: E402
 import time  # noqa: E402
 from pathlib import Path  # noqa: E402
@@ -60,8 +64,10 @@ HERE = Path(__file__).resolve().parent
 RESULTS = HERE / "results"
 
 
-def timed(fn, *args, reps=3):
-    """(median wall time of ``reps`` calls after one compile call, last result)."""
+def timed(fn, *args, reps=5):
+    """(fastest of ``reps`` calls after one compile call, last result). The VM's timings
+    scatter by up to ~30 % between identical calls; noise only adds time, so the
+    minimum is the reproducible figure."""
     out = fn(*args)
     jax.block_until_ready(out)
     ts = []
@@ -70,7 +76,7 @@ def timed(fn, *args, reps=3):
         out = fn(*args)
         jax.block_until_ready(out)
         ts.append(time.perf_counter() - t0)
-    return statistics.median(ts), out
+    return min(ts), out
 
 
 def steps_of(X, flight_time, conditions=Conditions()):
@@ -165,32 +171,61 @@ def part_chunks(sets, n, chunk):
     return out
 
 
+def part_kernel(sizes, t_max=2.0):
+    from discus_jax.variables import SWEET_SPOT
+
+    dev = jax.devices()[0]
+    n_steps = int(round(t_max / AUTO_STEP.h_max))
+    out = {}
+    for b in sizes:
+        X = jax.device_put(np.repeat(np.asarray(SWEET_SPOT, np.float32)[None], b, 0), dev)  # runs on dev
+        run = jax.jit(jax.vmap(lambda x: simulate(x, t_max=t_max, formulation="inertial", loop="while").distance))
+        t, _ = timed(run, X)
+        fusions = run.lower(X).compile().as_text().count(" fusion(")
+        out[str(b)] = {"us_per_iteration": t / n_steps * 1e6, "ns_per_lane_step": t / n_steps / b * 1e9,
+                       "fused_kernels_in_module": fusions}
+        print(f"  kernel B {b:5d}: {t / n_steps * 1e6:8.1f} us per iteration  {t / n_steps / b * 1e9:7.1f} ns per lane-step"
+              f"  ({fusions} fused kernels in the compiled module)", flush=True)
+    return out
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--quick", action="store_true", help="small sizes (smoke test, ~1 min)")
+    ap.add_argument("--parts", default="mc,flight,chunks,kernel", help="comma-separated subset of the four parts")
     ap.add_argument("--out", type=Path, default=None)
     a = ap.parse_args(argv)
     quick = a.quick
+    parts = set(a.parts.split(","))
+    if not parts <= {"mc", "flight", "chunks", "kernel"}:
+        ap.error(f"--parts = {a.parts!r}: valid parts are mc, flight, chunks, kernel")
     sets = {"sweet": B.sweet_spot_releases(16384, seed=0), "ga": B.ga_box_releases(16384, seed=1)}
     res = {"machine": machine_info(), "chunk": DEFAULT_CHUNK}
     print(f"scaling on {res['machine']['cpu_model']} ({res['machine']['cpu_count']} cores), "
           f"{len(jax.devices())} devices, load {os.getloadavg()[0]:.2f}", flush=True)
-    pop = 64 if quick else 500
-    ns = (2, 10) if quick else (2, 5, 10, 25, 50, 100)
-    print("1. Monte-Carlo samples (one robust evaluation of the population)", flush=True)
-    res["mc"] = part_mc(sets, pop, ns)
-    res["mc_pop"] = pop
-    print("2. flight time (sweet-spot releases)", flush=True)
-    nf = 1024 if quick else 16384
-    res["flight"] = part_flight(sets["sweet"][:nf], (1.0, 12.0) if quick else (0.5, 1.0, 2.0, 3.0, 4.0, 12.0),
-                                (22.0, 26.0) if quick else (18.0, 22.0, 26.0, 30.0))
-    res["flight_n"] = nf
-    print("3. chunk order", flush=True)
-    nc = 1024 if quick else 16384
-    res["chunks"] = part_chunks(sets, nc, DEFAULT_CHUNK)
-    res["chunks_n"] = nc
+    if "mc" in parts:
+        pop = 64 if quick else 500
+        ns = (2, 10) if quick else (2, 5, 10, 25, 50, 100)
+        print("1. Monte-Carlo samples (one robust evaluation of the population)", flush=True)
+        res["mc"] = part_mc(sets, pop, ns)
+        res["mc_pop"] = pop
+    if "flight" in parts:
+        print("2. flight time (sweet-spot releases)", flush=True)
+        nf = 1024 if quick else 16384
+        res["flight"] = part_flight(sets["sweet"][:nf], (1.0, 12.0) if quick else (0.5, 1.0, 2.0, 3.0, 4.0, 12.0),
+                                    (22.0, 26.0) if quick else (18.0, 22.0, 26.0, 30.0))
+        res["flight_n"] = nf
+    if "chunks" in parts:
+        print("3. chunk order", flush=True)
+        nc = 1024 if quick else 16384
+        res["chunks"] = part_chunks(sets, nc, DEFAULT_CHUNK)
+        res["chunks_n"] = nc
+    if "kernel" in parts:
+        print("4. kernel cost per while-loop iteration (one device)", flush=True)
+        res["kernel"] = part_kernel((16, 256) if quick else (16, 64, 256, 1024, 4096))
     res["machine"]["loadavg_end"] = list(os.getloadavg())
-    name = f"scaling_{platform.node() or 'host'}{'_quick' if quick else ''}.json"
+    sub = "" if parts == {"mc", "flight", "chunks", "kernel"} else "_" + "_".join(sorted(parts))
+    name = f"scaling_{platform.node() or 'host'}{sub}{'_quick' if quick else ''}.json"
     path = write_json(a.out or RESULTS / name, res)
     print(f"wrote {path}  (load at end {os.getloadavg()[0]:.2f})")
     return res

@@ -7,6 +7,7 @@ Flat public API, re-exported from focused modules:
 
 * :mod:`~discus_jax.variables` – the 14 design variables (Table 1) and fixed conditions
 * :mod:`~discus_jax.rotations` – Euler angles, quaternions, DCM (eqs 1-4, 11-15)
+* :mod:`~discus_jax.vec3` – 3-vectors as separate scalars (the batch kernel's form)
 * :mod:`~discus_jax.aero` – coefficient tables and interpolation (eq 16), forces
 * :mod:`~discus_jax.dynamics` – equations of motion (eqs 5-15)
 * :mod:`~discus_jax.integrate` – RK4, ground contact, outputs (eqs 17, 19-20)

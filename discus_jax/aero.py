@@ -440,8 +440,8 @@ def _lookup_linear(aoa_grid, values, a, uniform: bool = True):
     """Piecewise-linear interpolation of ``values: float[A, 3]`` on ``aoa_grid`` at ``a``.
 
     Index arithmetic on a uniform grid (a search otherwise), then two row gathers:
-    vmapped, each throw reads its own blended curve. (A gather-free sum of hat
-    functions over all A nodes measured slower in the batch kernel.)
+    vmapped, each throw reads its own blended curve (a gather-free sum of hat
+    functions would do A times the arithmetic).
     """
     i, t = _segment(aoa_grid, a, uniform)
     return values[i] * (1 - t) + values[i + 1] * t

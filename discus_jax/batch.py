@@ -123,10 +123,19 @@ def map_sharded(
     x = _pad_rows(x, mesh.devices.size)
 
     def local(xl):
+        n = xl.shape[0]
         if sort_key is not None:
             perm = jnp.argsort(jax.vmap(sort_key)(xl), stable=True)
             xl = xl[perm]
-        out = jax.lax.map(lambda xi: _strip(one(xi)), xl, batch_size=min(chunk, xl.shape[0]))
+        # Whole chunks only (the last row repeated): lax.map would compile a second copy
+        # of the kernel for a remainder.
+        size = min(chunk, n)
+        pad = (-n) % size
+        if pad:
+            xl = jnp.concatenate([xl, jnp.broadcast_to(xl[-1:], (pad, xl.shape[1]))], axis=0)
+        out = jax.lax.map(lambda xi: _strip(one(xi)), xl, batch_size=size)
+        if pad:
+            out = jax.tree_util.tree_map(lambda a: a[:n], out)
         if sort_key is not None:  # back to the input order: row perm[j] of the input is row j here
             out = jax.tree_util.tree_map(lambda a: jnp.zeros_like(a).at[perm].set(a), out)
         return out

@@ -135,7 +135,7 @@ class Trajectory(NamedTuple):
     """
 
     t: jax.Array
-    y: object  # float[13] (body) or InertialState (inertial)
+    y: jax.Array
     valid: jax.Array
 
 
@@ -156,7 +156,7 @@ class Flight(NamedTuple):
 
     distance: jax.Array
     x: jax.Array
-    y: object  # float[13] (body) or InertialState (inertial)
+    y: jax.Array
     flight_time: jax.Array
     landed: jax.Array
     in_sector: jax.Array
@@ -292,9 +292,8 @@ def vacuum_flight_time(x_si, conditions: Conditions = Conditions()):
 
         Z(t) = Z_0 - V sinγ t + g t²/2 = 0   ->   t = (V sinγ + sqrt(V² sin²γ - 2 g Z_0)) / g
 
-    (Z_E down, Z_0 < 0 above ground). A cheap estimate of the real flight time for
-    ordering a batch by cost (:func:`expected_steps`); it correlates with it at
-    r = 0.92 over the GA box and 0.70 near the sweet spot (lift stretches flights).
+    (Z_E down, Z_0 < 0 above ground). A cheap estimate of the real flight time (lift
+    stretches it) for ordering a batch by cost (:func:`expected_steps`).
     """
     vz = conditions.speed * jnp.sin(x_si[index("gamma")])
     return (vz + jnp.sqrt(vz * vz - 2 * conditions.g * min(conditions.release[2], 0.0))) / conditions.g

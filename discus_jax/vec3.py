@@ -4,9 +4,11 @@ Why not ``float[3]`` arrays: under ``vmap`` a ``float[3]`` becomes ``float[B, 3]
 with the 3 as the fastest axis, so XLA on CPU turns dot and cross products into
 tiny batched matrix multiplications, reductions, slices and concatenations, none
 of which vectorize across the batch. With each component its own scalar (``float[B]``
-once vmapped) every operation is elementwise over the batch: the ``inertial``
-flight kernel runs about 1.6x faster on the project's 2-core CPU
-(``benchmarks/throughput.py``; see ``benchmarks/README.md``).
+once vmapped) every operation is elementwise over the batch. With this form of the
+``inertial`` kernel (and the batch ordered by expected step count) the batch
+simulator went from 17,489 / 2,393 to 24,778 / 3,818 trajectories/s at batch 1e5
+(sweet spot / GA box, ``benchmarks/throughput.py`` on the project's 2-core VM;
+``benchmarks/README.md``).
 
 :class:`Vec3` is a ``NamedTuple`` (so a pytree, usable in ``lax.while_loop``
 carries and ``tree_map``); its components may be Python floats, 0-d arrays or,

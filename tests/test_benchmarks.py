@@ -28,3 +28,38 @@ def test_gpu_script_smoke(tmp_path):
     errs = [x["worst_err_m"] for x in runs if x["worst_err_m"] is not None]
     assert errs and max(errs) < 0.01, errs  # the cached diffrax reference, <= 1 cm
     assert res["best_traj_per_s"] == max(x["traj_per_s"] for x in runs)
+
+
+def test_scaling_script_smoke(tmp_path):
+    out = tmp_path / "scaling.json"
+    env = dict(os.environ)
+    env.pop("XLA_FLAGS", None)
+    r = subprocess.run(
+        [sys.executable, str(ROOT / "benchmarks" / "scaling.py"), "--quick", "--parts", "kernel", "--out", str(out)],
+        env=env, capture_output=True, text=True, timeout=600,
+    )
+    assert r.returncode == 0, r.stderr[-3000:]
+    res = json.loads(out.read_text())
+    assert set(res["kernel"]) == {"16", "256"}
+    for row in res["kernel"].values():
+        assert row["us_per_iteration"] > 0 and row["ns_per_lane_step"] > 0 and row["fused_kernels_in_module"] > 0
+    bad = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "scaling.py"), "--parts", "kernl"],
+                         env=env, capture_output=True, text=True, timeout=600)
+    assert bad.returncode == 2 and "valid parts are" in bad.stderr
+
+
+def test_scaling_chunk_waste_arithmetic():
+    """Lane-steps executed by chunked while loops: each chunk runs to its longest member."""
+    import importlib.util
+
+    import numpy as np
+
+    spec = importlib.util.spec_from_file_location("scaling_bench", ROOT / "benchmarks" / "scaling.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    steps = np.array([1.0, 100.0, 1.0, 100.0, 5.0, 7.0])
+    # one device, chunks of 2: input order -> (1,100) (1,100) (5,7); sorted -> (1,1) (5,7) (100,100)
+    assert mod._executed(steps, None, 1, 2) == 2 * 100 + 2 * 100 + 2 * 7
+    assert mod._executed(steps, steps, 1, 2) == 2 * 1 + 2 * 7 + 2 * 100
+    # two devices split the rows in halves before chunking: (1,100,1) and (100,5,7)
+    assert mod._executed(steps, None, 2, 2) == (2 * 100 + 1) + (2 * 100 + 7)

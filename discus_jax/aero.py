@@ -420,8 +420,7 @@ def _segment(aoa_grid, a, uniform: bool):
         s = (a - aoa_grid[0]) / (aoa_grid[1] - aoa_grid[0])
         i = jnp.clip(jnp.floor(s), 0, n - 2)
         return i.astype(jnp.int32), s - i
-    else:
-        i = jnp.clip(jnp.searchsorted(aoa_grid, a, side="right") - 1, 0, n - 2)
+    i = jnp.clip(jnp.searchsorted(aoa_grid, a, side="right") - 1, 0, n - 2)
     return i, (a - aoa_grid[i]) / (aoa_grid[i + 1] - aoa_grid[i])
 
 

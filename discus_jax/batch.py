@@ -127,14 +127,13 @@ def map_sharded(
         if sort_key is not None:
             perm = jnp.argsort(jax.vmap(sort_key)(xl), stable=True)
             xl = xl[perm]
-        # Whole chunks only (the last row repeated): lax.map would compile a second copy
-        # of the kernel for a remainder.
+        # Whole chunks only: lax.map would compile a second copy of the kernel for a
+        # remainder. (The padding copies of row 0 land in the last chunk, which holds
+        # the costliest throws after sorting anyway.)
         size = min(chunk, n)
-        pad = (-n) % size
-        if pad:
-            xl = jnp.concatenate([xl, jnp.broadcast_to(xl[-1:], (pad, xl.shape[1]))], axis=0)
+        xl = _pad_rows(xl, size)
         out = jax.lax.map(lambda xi: _strip(one(xi)), xl, batch_size=size)
-        if pad:
+        if xl.shape[0] != n:
             out = jax.tree_util.tree_map(lambda a: a[:n], out)
         if sort_key is not None:  # back to the input order: row perm[j] of the input is row j here
             out = jax.tree_util.tree_map(lambda a: jnp.zeros_like(a).at[perm].set(a), out)

@@ -3,9 +3,9 @@ flight time and the chunk layout, and where it stops being linear.
 
 Usage::
 
-    python benchmarks/scaling.py [--quick] [--parts mc,flight,chunks,kernel] [--out PATH]
+    python benchmarks/scaling.py [--quick] [--parts mc,flight,chunks,kernel,floor] [--out PATH]
 
-Three parts, each on the package defaults (``inertial``, ``dt="auto"``, float32,
+Five parts, each on the package defaults (``inertial``, ``dt="auto"``, float32,
 chunk 256, 2 forced CPU devices):
 
 1. ``mc``: one robust evaluation (:func:`discus_jax.robustness.make_robust_evaluator`,
@@ -23,12 +23,23 @@ chunk 256, 2 forced CPU devices):
    are left in input order, sorted by step, or sorted by the estimated step count
    (:func:`discus_jax.integrate.expected_steps`, the package's choice), computed
    from the real flight times (no timing), and the measured throughput of the
-   three orders.
+   three orders; and the same count for the work-queue driver
+   (``driver="queue"``: ``chunk`` lanes per device take the throws longest-first,
+   and every K steps a lane whose throw has landed takes the next one; modelled
+   without its limit of ``chunk // 4`` refills per round) for K = 8 ... 64, with the
+   driver itself timed at its default K.
 
 4. ``kernel``: one device, ``B`` identical sweet-spot throws cut at ``t_max = 2 s``
    (100 steps of 20 ms, no early exit): time per while-loop iteration against B,
    which separates the fixed cost of an iteration (XLA's per-kernel dispatch) from
    the cost per lane-step.
+5. ``floor``: one device, 256 sweet-spot throws cut at ``t_max = 2 s``: the full
+   model against the same loop in vacuum (``AeroModel(enabled=False)``: no
+   aerodynamic lookup, force or moment; the integrator, the Lawson rotation and
+   the landing test unchanged), timed in interleaved pairs (median ratio). With the
+   sweet set's mean useful step count per throw (from real flight times) this gives
+   the ceiling of trajectories/s on both devices that the loop itself allows, for
+   the full model and for an aerodynamics-free one.
 
 Timings: the fastest of 5 calls after a compile call. Printed and written as JSON
 (default ``benchmarks/results/scaling_<host>.json``; ``..._quick.json`` with ``--quick``).
@@ -36,7 +47,7 @@ Timings: the fastest of 5 calls after a compile call. Printed and written as JSO
 
 from __future__ import annotations
 
-from discus_jax.batch import DEFAULT_CHUNK, use_cpu_devices  # noqa: I001
+from discus_jax.batch import DEFAULT_CHUNK, DEFAULT_REFILL_EVERY, use_cpu_devices  # noqa: I001
 
 use_cpu_devices(2)
 
@@ -61,6 +72,7 @@ from discus_jax.robustness import make_robust_evaluator  # noqa: E402
 from discus_jax.variables import Conditions, to_si  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
+ALL_PARTS = {"mc", "flight", "chunks", "kernel", "floor"}
 RESULTS = HERE / "results"
 
 
@@ -142,6 +154,32 @@ def _executed(steps, key, n_dev, chunk):
     return total
 
 
+def _executed_queue(steps, key, n_dev, lanes, every):
+    """Lane-steps of the work-queue driver (``batch.queue_sharded``), modelled:
+    ``lanes`` lanes per device take throws longest-first by ``key``; every ``every``
+    steps, lanes whose throw has landed take the next one, and the loop ends when the
+    queue is empty and every lane has landed. Returns ``(lane-steps, rounds)``."""
+    n = len(steps)
+    per = -(-n // n_dev)
+    total, refills = 0.0, 0
+    for d in range(n_dev):
+        idx = np.arange(d * per, min((d + 1) * per, n))
+        q = steps[idx[np.argsort(-key[idx], kind="stable")]]
+        m = min(lanes, len(q))
+        left, nxt, active = q[:m].astype(float), m, np.ones(m, bool)
+        while active.any():
+            run = min(every, left[active].max())  # the loop exits early once all have landed
+            left[active] -= run
+            total += m * run
+            refills += 1
+            for j in np.flatnonzero(active & (left <= 0)):
+                if nxt < len(q):
+                    left[j], nxt = q[nxt], nxt + 1
+                else:
+                    active[j] = False
+    return total, refills
+
+
 def part_chunks(sets, n, chunk):
     cond = Conditions()
     mesh = batch_mesh()
@@ -167,6 +205,18 @@ def part_chunks(sets, n, chunk):
             t, _ = timed(run, xs)
             rows[name] = {"executed_per_useful_step": waste, "seconds": t, "traj_per_s": n / t}
             print(f"  chunks {sname:5s} {name:18s}: {waste:5.3f} lane-steps per useful step  {n / t:8.0f} traj/s", flush=True)
+        for every in (8, 16, 32, 64):  # the work-queue model: arithmetic only
+            lane_steps, refills = _executed_queue(steps, est, mesh.devices.size, chunk, every)
+            row = {"executed_per_useful_step": lane_steps / steps.sum(), "rounds": refills}
+            timing = ""
+            if every == DEFAULT_REFILL_EVERY:  # and the package's queue driver, timed
+                sim = make_batch_simulator(cond, driver="queue", chunk=chunk, refill_every=every)
+                t, _ = timed(sim, xs)
+                row.update(seconds=t, traj_per_s=n / t)
+                timing = f"  {n / t:8.0f} traj/s (driver='queue')"
+            rows[f"work queue, refill every {every}"] = row
+            print(f"  queue  {sname:5s} refill every {every:2d} steps: {lane_steps / steps.sum():5.3f} lane-steps per useful"
+                  f" step ({refills} rounds){timing}", flush=True)
         out[sname] = rows
     return out
 
@@ -189,16 +239,53 @@ def part_kernel(sizes, t_max=2.0):
     return out
 
 
+def part_floor(sweet, reps=40, t_max=2.0, lanes=256):
+    import dataclasses
+
+    from discus_jax.integrate import _default_aero
+    from discus_jax.variables import SWEET_SPOT
+
+    dev = jax.devices()[0]
+    n_steps = int(round(t_max / AUTO_STEP.h_max))
+    X = jax.device_put(np.repeat(np.asarray(SWEET_SPOT, np.float32)[None], lanes, 0), dev)
+    full = _default_aero()
+    runs = {}
+    for name, aero in (("full", full), ("vacuum", dataclasses.replace(full, enabled=False))):
+        runs[name] = jax.jit(jax.vmap(lambda x, aero=aero: simulate(
+            x, aero=aero, t_max=t_max, formulation="inertial", loop="while").distance))
+        jax.block_until_ready(runs[name](X))
+    ts = {k: [] for k in runs}
+    for _ in range(reps):  # interleaved: slow drifts of the VM hit both alike
+        for k, r in runs.items():
+            t0 = time.perf_counter()
+            jax.block_until_ready(r(X))
+            ts[k].append(time.perf_counter() - t0)
+    ns = {k: min(v) / n_steps / lanes * 1e9 for k, v in ts.items()}
+    ratio = float(np.median(np.asarray(ts["vacuum"]) / np.asarray(ts["full"])))
+    X_s = sweet.astype(np.float32)
+    fl = make_batch_simulator()(X_s)
+    steps, _ = steps_of(X_s, fl.flight_time)
+    mean_steps = float(steps.mean())
+    n_dev = len(jax.devices())
+    out = {"ns_per_lane_step": ns, "vacuum_over_full_median": ratio, "sweet_mean_useful_steps": mean_steps,
+           "ceiling_traj_per_s": {k: n_dev / (v * 1e-9 * mean_steps) for k, v in ns.items()}}
+    for k, v in ns.items():
+        print(f"  floor {k:6s}: {v:6.1f} ns per lane-step  -> at most {out['ceiling_traj_per_s'][k]:9.0f} traj/s on "
+              f"{n_dev} devices for the sweet set ({mean_steps:.0f} useful steps per throw)", flush=True)
+    print(f"  floor: vacuum / full time, median of {reps} interleaved pairs: {ratio:.2f}", flush=True)
+    return out
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--quick", action="store_true", help="small sizes (smoke test, ~1 min)")
-    ap.add_argument("--parts", default="mc,flight,chunks,kernel", help="comma-separated subset of the four parts")
+    ap.add_argument("--parts", default="mc,flight,chunks,kernel,floor", help="comma-separated subset of the five parts")
     ap.add_argument("--out", type=Path, default=None)
     a = ap.parse_args(argv)
     quick = a.quick
     parts = set(a.parts.split(","))
-    if not parts <= {"mc", "flight", "chunks", "kernel"}:
-        ap.error(f"--parts = {a.parts!r}: valid parts are mc, flight, chunks, kernel")
+    if not parts <= ALL_PARTS:
+        ap.error(f"--parts = {a.parts!r}: valid parts are {', '.join(sorted(ALL_PARTS))}")
     sets = {"sweet": B.sweet_spot_releases(16384, seed=0), "ga": B.ga_box_releases(16384, seed=1)}
     res = {"machine": machine_info(), "chunk": DEFAULT_CHUNK}
     print(f"scaling on {res['machine']['cpu_model']} ({res['machine']['cpu_count']} cores), "
@@ -223,8 +310,11 @@ def main(argv=None):
     if "kernel" in parts:
         print("4. kernel cost per while-loop iteration (one device)", flush=True)
         res["kernel"] = part_kernel((16, 256) if quick else (16, 64, 256, 1024, 4096))
+    if "floor" in parts:
+        print("5. the loop's floor: full model vs vacuum (one device)", flush=True)
+        res["floor"] = part_floor(sets["sweet"][:1024 if quick else 8192], reps=6 if quick else 40)
     res["machine"]["loadavg_end"] = list(os.getloadavg())
-    sub = "" if parts == {"mc", "flight", "chunks", "kernel"} else "_" + "_".join(sorted(parts))
+    sub = "" if parts == ALL_PARTS else "_" + "_".join(sorted(parts))
     name = f"scaling_{platform.node() or 'host'}{sub}{'_quick' if quick else ''}.json"
     path = write_json(a.out or RESULTS / name, res)
     print(f"wrote {path}  (load at end {os.getloadavg()[0]:.2f})")

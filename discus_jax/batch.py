@@ -5,9 +5,20 @@ batching, compilation and sharding from outside:
 
 * the batch axis is split over a 1-D ``jax.sharding.Mesh`` (axis ``"batch"``)
   with ``jax.shard_map``: each device runs its own slice;
-* within a device, ``lax.map(..., batch_size=chunk)`` runs cache-sized vmapped
-  chunks one after another, each a ``while_loop`` that stops when the chunk's
-  last throw has landed.
+* within a device, one of two drivers:
+
+  - ``"chunks"``: ``lax.map(..., batch_size=chunk)`` runs cache-sized vmapped
+    chunks one after another, each a ``while_loop`` that stops when the chunk's
+    last throw has landed (the device's throws sorted by expected step count, so
+    that a chunk holds throws of similar length);
+  - ``"queue"``: a work queue. ``chunk`` lanes advance together ``refill_every``
+    steps at a time; a lane whose throw has landed then writes its outputs and
+    takes the next throw of the device's queue (longest expected first), so no lane
+    idles for long while others fly on. Same results (tests), fewer wasted
+    lane-steps where flight lengths differ widely (GA box: 1.01 per useful step
+    against the chunks' 1.31), but each round has its own cost: on the 2-core CPU
+    VM it is within a few per cent of ``"chunks"`` either way
+    (``benchmarks/README.md``), so ``"chunks"`` stays the default.
 
 On a CPU host force several devices (:func:`use_cpu_devices`, i.e.
 ``jax_num_cpu_devices``, or ``XLA_FLAGS=--xla_force_host_platform_device_count=N``,
@@ -27,11 +38,14 @@ import numpy as np
 from jax.sharding import Mesh, PartitionSpec
 
 from . import aero as _aero
-from .integrate import DEFAULT_T_MAX, Flight, StepRule, expected_steps, resolve_dt, simulate
+from .integrate import DEFAULT_T_MAX, Flight, StepRule, expected_steps, resolve_dt, simulate, throw_program
 from .variables import Conditions, to_si
 
 __all__ = [
     "DEFAULT_CHUNK",
+    "DEFAULT_REFILL_EVERY",
+    "DRIVERS",
+    "queue_sharded",
     "batch_mesh",
     "init_distributed",
     "make_batch_simulator",
@@ -40,8 +54,12 @@ __all__ = [
     "use_cpu_devices",
 ]
 
-#: Throws per vmapped chunk on one device (fits the CPU caches; larger on GPUs).
+#: Throws per vmapped chunk (lanes of the work queue) on one device (fits the CPU
+#: caches; larger on GPUs).
 DEFAULT_CHUNK = 256
+#: Steps between two refills of the work-queue driver.
+DEFAULT_REFILL_EVERY = 16
+DRIVERS = ("chunks", "queue")
 
 
 def use_cpu_devices(n: int | None = None, *, query: bool = True) -> int | None:
@@ -90,6 +108,8 @@ def sharded_simulate(
     dt: float | str | StepRule | None = None,
     t_max: float = DEFAULT_T_MAX,
     formulation: str = "inertial",
+    driver: str = "chunks",
+    refill_every: int = DEFAULT_REFILL_EVERY,
 ) -> Flight:
     """Traceable: simulate ``x: float[B, 14]`` (Table 1 units) sharded over ``mesh``.
 
@@ -99,14 +119,24 @@ def sharded_simulate(
     (:func:`~discus_jax.integrate.expected_steps`: vacuum flight time over the step)
     before chunking, so that a chunk's while loop, which runs until its last throw
     lands, is not held up by one long or small-step throw among short ones
-    (``benchmarks/README.md``: lane-steps executed per useful step).
+    (``benchmarks/README.md``: lane-steps executed per useful step). ``driver``
+    ``"queue"`` runs each device's throws through :func:`queue_sharded` instead
+    (``chunk`` lanes, refilled every ``refill_every`` steps); the results are the same.
     """
     dt = resolve_dt(dt, formulation, aero)
+    key = lambda xi: expected_steps(to_si(xi), conditions, dt)  # noqa: E731
+    if driver == "queue":
+        return queue_sharded(
+            lambda xi: throw_program(xi, conditions, aero, dt=dt, t_max=t_max, formulation=formulation),
+            x, mesh=mesh, lanes=chunk, refill_every=refill_every, sort_key=key,
+        )
+    if driver != "chunks":
+        raise ValueError(f"driver = {driver!r}: valid values are {', '.join(map(repr, DRIVERS))}")
 
     def one(xi):
         return simulate(xi, conditions, aero, dt=dt, t_max=t_max, formulation=formulation, loop="while")
 
-    return map_sharded(one, x, mesh=mesh, chunk=chunk, sort_key=lambda xi: expected_steps(to_si(xi), conditions, dt))
+    return map_sharded(one, x, mesh=mesh, chunk=chunk, sort_key=key)
 
 
 def map_sharded(
@@ -147,6 +177,111 @@ def map_sharded(
     return out
 
 
+def _queue_local(program: Callable, xl, lanes: int, refill_every: int) -> Flight:
+    """The work-queue driver on one device: ``xl: float[n, 14]`` in queue order.
+
+    State: ``L = min(lanes, n)`` lanes, each with its row index, design and
+    integrator state. Each round advances the live lanes up to ``refill_every``
+    steps (a vmapped ``while_loop``, which stops early once no lane is live). Then
+    up to ``M = max(1, L // 4)`` lanes whose throw is over are compacted
+    (``jnp.nonzero(..., size=M)``): their :class:`Flight` is computed and scattered
+    to their rows of the output, and they take the next M rows of the queue (a
+    finished lane beyond the M waits a round), so finishing and starting cost M
+    lanes' work, not L. The rounds stop when the queue is empty and no lane is live. A throw's constants are rebuilt from its design where
+    needed (``program`` is pure), so only the integrator state is carried.
+    """
+    n = xl.shape[0]
+    L = min(lanes, n)
+    M = max(1, L // 4)
+
+    def start(xi):
+        return program(xi).c0
+
+    def run(xi, c, active):
+        pr = program(xi)
+        c, _ = jax.lax.while_loop(
+            lambda s: active & pr.live(s[0]) & (s[1] < refill_every), lambda s: (pr.advance(s[0]), s[1] + 1), (c, 0)
+        )
+        return c, active & pr.live(c)
+
+    def finish(xi, c):
+        return _strip(program(xi).finish(c))
+
+    def rows(tree, i):
+        return jax.tree_util.tree_map(lambda a: a[i], tree)
+
+    lane_x = xl[:L]
+    carry = jax.vmap(start)(lane_x)
+    out = jax.tree_util.tree_map(
+        lambda a: jnp.zeros((n,) + a.shape[1:], a.dtype), jax.eval_shape(jax.vmap(finish), lane_x[:M], rows(carry, slice(0, M)))
+    )
+
+    def body(st):
+        lane_x, idx, carry, active, nxt, out = st
+        carry, live = jax.vmap(run)(lane_x, carry, active)
+        over = active & ~live  # thrown and landed (or past t_max), outputs not yet written
+        (slot,) = jnp.nonzero(over, size=M, fill_value=L)  # up to M of them; L = none
+        ok = slot < L
+        sl = jnp.minimum(slot, L - 1)
+        fl = jax.vmap(finish)(lane_x[sl], rows(carry, sl))
+        dest = jnp.where(ok, idx[sl], n)  # row n: dropped
+        out = jax.tree_util.tree_map(lambda o, f: o.at[dest].set(f, mode="drop"), out, fl)
+        new = nxt + jnp.cumsum(ok) - 1
+        take = ok & (new < n)
+        new_x = xl[jnp.clip(new, 0, n - 1)]
+        fresh = jax.vmap(start)(new_x)
+        put = jnp.where(take, slot, L)  # lane L: dropped
+        carry = jax.tree_util.tree_map(lambda c, f: c.at[put].set(f, mode="drop"), carry, fresh)
+        lane_x = lane_x.at[put].set(new_x, mode="drop")
+        idx = idx.at[put].set(new, mode="drop")
+        active = live | over  # still flying, or landed and not yet written
+        active = active.at[jnp.where(ok, slot, L)].set(False, mode="drop").at[put].set(True, mode="drop")
+        return lane_x, idx, carry, active, nxt + jnp.sum(take), out
+
+    st0 = (lane_x, jnp.arange(L), carry, jnp.ones(L, bool), jnp.asarray(L), out)
+    return jax.lax.while_loop(lambda st: jnp.any(st[3]), body, st0)[-1]
+
+
+def queue_sharded(
+    program: Callable,
+    x,
+    *,
+    mesh: Mesh,
+    lanes: int = DEFAULT_CHUNK,
+    refill_every: int = DEFAULT_REFILL_EVERY,
+    sort_key: Callable | None = None,
+) -> Flight:
+    """Traceable: the work-queue driver (module docstring) for ``program(x[14]) ->``
+    :class:`~discus_jax.integrate.ThrowProgram` over ``x: float[B, 14]``, sharded over
+    ``mesh``. ``sort_key(x[14])`` orders each device's queue, largest first (the
+    longest throws start first, so the last round holds short ones); results come
+    back in the input order.
+    """
+    if not (isinstance(lanes, int) and lanes >= 1):
+        raise ValueError(f"lanes = {lanes!r}: valid values are integers >= 1")
+    if not (isinstance(refill_every, int) and refill_every >= 1):
+        raise ValueError(f"refill_every = {refill_every!r}: valid values are integers >= 1")
+    b = x.shape[0]
+    x = _pad_rows(x, mesh.devices.size)
+
+    def local(xl):
+        perm = None
+        if sort_key is not None:
+            perm = jnp.argsort(-jax.vmap(sort_key)(xl), stable=True)
+            xl = xl[perm]
+        out = _queue_local(program, xl, lanes, refill_every)
+        if perm is not None:
+            out = jax.tree_util.tree_map(lambda a: jnp.zeros_like(a).at[perm].set(a), out)
+        return out
+
+    out = jax.shard_map(
+        local, mesh=mesh, in_specs=PartitionSpec("batch"), out_specs=PartitionSpec("batch"), check_vma=False
+    )(x)
+    if x.shape[0] != b:
+        out = jax.tree_util.tree_map(lambda a: a[:b], out)
+    return out
+
+
 def _call_multiprocess(run, x: np.ndarray, mesh: Mesh) -> Flight:
     """Multi-host call: every process passes the same ``x``; each feeds its devices' rows.
 
@@ -175,6 +310,8 @@ def make_batch_simulator(
     dtype=jnp.float32,
     devices=None,
     chunk: int = DEFAULT_CHUNK,
+    driver: str = "chunks",
+    refill_every: int = DEFAULT_REFILL_EVERY,
 ) -> Callable[[np.ndarray], Flight]:
     """A jitted function ``X: float[B, 14] (Table 1 units) -> Flight`` of ``float[B]`` fields.
 
@@ -194,7 +331,8 @@ def make_batch_simulator(
     @jax.jit
     def run(xb):
         return sharded_simulate(
-            xb, conditions, aero, mesh=mesh, chunk=chunk, dt=dt, t_max=t_max, formulation=formulation
+            xb, conditions, aero, mesh=mesh, chunk=chunk, dt=dt, t_max=t_max, formulation=formulation,
+            driver=driver, refill_every=refill_every,
         )
 
     def call(x) -> Flight:

@@ -31,7 +31,7 @@ from __future__ import annotations
 
 import functools
 import math
-from typing import NamedTuple
+from typing import Callable, NamedTuple
 
 import jax
 import jax.numpy as jnp
@@ -56,6 +56,8 @@ __all__ = [
     "DEFAULT_DT",
     "DEFAULT_T_MAX",
     "hermite_ground_contact",
+    "ThrowProgram",
+    "throw_program",
 ]
 
 #: Fixed step per formulation [s]; each meets |distance error| <= 1 cm against the
@@ -347,41 +349,48 @@ def _default_aero() -> _aero.AeroModel:
     return _aero.default_model()
 
 
-def simulate(
-    x,
-    conditions: Conditions = Conditions(),
-    aero: _aero.AeroModel | None = None,
-    *,
-    dt: float | str | StepRule | None = None,
-    t_max: float = DEFAULT_T_MAX,
-    formulation: str = "body",
-    loop: str = "scan",
-    record: bool = False,
-) -> Flight:
-    """Simulate one throw.
+class ThrowProgram(NamedTuple):
+    """One throw's integrator, built from its design by :func:`throw_program`.
 
-    Args:
-        x: ``float[14]`` design vector in Table 1 units (deg, rev/s, kg m², kg, mm),
-            order :data:`discus_jax.variables.NAMES`. Its dtype sets the precision.
-        conditions: fixed conditions (release speed and point, air, wind, sector).
-        aero: aerodynamic model; default the shipped table with smooth interpolation.
-        dt: RK4 step [s] (static), or ``"auto"`` / a :class:`StepRule` (``inertial``
-            only): a per-throw step chosen at release. Default: ``"auto"`` for
-            ``inertial``, :data:`DEFAULT_DT` (2 ms) for ``body``.
-        t_max: give up after this flight time [s] (static).
-        formulation: ``"body"`` (paper, eqs 5-15) or ``"inertial"`` (spin-phase free).
-        loop: ``"scan"`` (reverse-differentiable, records) or ``"while"`` (early exit).
-        record: return the sampled :class:`Trajectory` (scan only).
+    ``advance``, ``live`` and ``finish`` close over the throw's constants (its
+    :class:`~discus_jax.dynamics.FlightParams`, step and step bound), so a loop
+    driver only carries the integrator state. :func:`simulate` drives one with
+    ``lax.while_loop`` or ``lax.scan``; :func:`discus_jax.batch.sharded_simulate`'s
+    work-queue driver advances a fixed number of lanes a few steps at a time and
+    hands a landed lane the next throw.
 
-    Returns:
-        :class:`Flight`.
+    Attributes:
+        c0: the integrator state at release.
+        advance: one RK4 step, state -> state.
+        live: state -> bool, not yet landed and below the throw's step bound.
+        finish: ``(state, trajectory=None) -> Flight``: ground contact inside the
+            last step (cubic Hermite) and the outputs.
+        h: the throw's step [s] (fixed or from the :class:`StepRule`).
+        n_steps: static step bound (the scan length).
+        flat: state -> ``float[S]`` (the recorded layout).
     """
-    if aero is None:
-        aero = _default_aero()
-    dt = resolve_dt(dt, formulation, aero)
-    _check_static(formulation, loop, dt, t_max)
-    if record and loop != "scan":
-        raise ValueError("record=True needs loop='scan'")
+
+    c0: _Carry
+    advance: Callable
+    live: Callable
+    finish: Callable
+    h: jax.Array
+    n_steps: int
+    flat: Callable
+
+
+def throw_program(
+    x,
+    conditions: Conditions,
+    aero: _aero.AeroModel,
+    *,
+    dt: float | StepRule,
+    t_max: float = DEFAULT_T_MAX,
+    formulation: str = "inertial",
+) -> ThrowProgram:
+    """The :class:`ThrowProgram` of one throw ``x: float[14]`` (Table 1 units; its dtype
+    sets the precision) with a resolved step ``dt`` (:func:`resolve_dt`)."""
+    _check_static(formulation, "while", dt, t_max)
     x, x_si, params = throw_inputs(x, conditions, aero)
     dtype = x.dtype
     rhs = RHS[formulation]
@@ -448,33 +457,77 @@ def simulate(
             landed=hit,
         )
 
+    def live(c: _Carry):
+        return (~c.landed) & (c.step < max_steps)
+
+    def finish(c: _Carry, traj: Trajectory | None = None) -> Flight:
+        # Ground contact inside the last step (cubic Hermite, O(h^4)).
+        p1 = pos_of(c.y)
+        s, point = hermite_ground_contact(pos_of(c.y_prev), pos_of(c.dy_prev), p1, pos_of(c.dy), h)
+        t_end = c.step.astype(dtype) * h
+        t_land = jnp.where(c.landed, t_end - (1.0 - s) * h, t_end)
+        x_land = jnp.where(c.landed, point[0], p1[0])
+        y_land = jnp.where(c.landed, point[1], p1[1])
+        return landing_outputs(conditions, c.landed, x_land, y_land, t_land, -c.zmin, alpha0, traj)
+
     zeros = jax.tree_util.tree_map(jnp.zeros_like, y0)
     c0 = _Carry(jnp.asarray(0, jnp.int32), y0, dy0, y0, dy0, zeros, sep0, jnp.minimum(z_of(y0), 0.0), jnp.asarray(False))
+    return ThrowProgram(c0, advance, live, finish, h, n_steps, flat)
+
+
+def simulate(
+    x,
+    conditions: Conditions = Conditions(),
+    aero: _aero.AeroModel | None = None,
+    *,
+    dt: float | str | StepRule | None = None,
+    t_max: float = DEFAULT_T_MAX,
+    formulation: str = "body",
+    loop: str = "scan",
+    record: bool = False,
+) -> Flight:
+    """Simulate one throw.
+
+    Args:
+        x: ``float[14]`` design vector in Table 1 units (deg, rev/s, kg m², kg, mm),
+            order :data:`discus_jax.variables.NAMES`. Its dtype sets the precision.
+        conditions: fixed conditions (release speed and point, air, wind, sector).
+        aero: aerodynamic model; default the shipped table with smooth interpolation.
+        dt: RK4 step [s] (static), or ``"auto"`` / a :class:`StepRule` (``inertial``
+            only): a per-throw step chosen at release. Default: ``"auto"`` for
+            ``inertial``, :data:`DEFAULT_DT` (2 ms) for ``body``.
+        t_max: give up after this flight time [s] (static).
+        formulation: ``"body"`` (paper, eqs 5-15) or ``"inertial"`` (spin-phase free).
+        loop: ``"scan"`` (reverse-differentiable, records) or ``"while"`` (early exit).
+        record: return the sampled :class:`Trajectory` (scan only).
+
+    Returns:
+        :class:`Flight`.
+    """
+    if aero is None:
+        aero = _default_aero()
+    dt = resolve_dt(dt, formulation, aero)
+    _check_static(formulation, loop, dt, t_max)
+    if record and loop != "scan":
+        raise ValueError("record=True needs loop='scan'")
+    pr = throw_program(x, conditions, aero, dt=dt, t_max=t_max, formulation=formulation)
 
     traj = None
     if loop == "while":
-        c = jax.lax.while_loop(lambda c: (~c.landed) & (c.step < max_steps), advance, c0)
+        c = jax.lax.while_loop(pr.live, pr.advance, pr.c0)
     else:
 
         def body(c, _):
-            live = ~(c.landed | (c.step >= max_steps))
-            c = jax.lax.cond(live, advance, lambda c: c, c)
-            return c, ((flat(c.y), live & ~c.landed) if record else None)
+            live = pr.live(c)
+            c = jax.lax.cond(live, pr.advance, lambda c: c, c)
+            return c, ((pr.flat(c.y), live & ~c.landed) if record else None)
 
-        c, rec = jax.lax.scan(body, c0, None, length=n_steps)
+        c, rec = jax.lax.scan(body, pr.c0, None, length=pr.n_steps)
         if record:
-            ys = jnp.concatenate([flat(y0)[None], rec[0]], axis=0)
+            ys = jnp.concatenate([pr.flat(pr.c0.y)[None], rec[0]], axis=0)
             valid = jnp.concatenate([jnp.array([True]), rec[1]])
-            traj = Trajectory(t=jnp.arange(n_steps + 1, dtype=dtype) * h, y=ys, valid=valid)
-
-    # Ground contact inside the last step (cubic Hermite, O(h^4)).
-    p1 = pos_of(c.y)
-    s, point = hermite_ground_contact(pos_of(c.y_prev), pos_of(c.dy_prev), p1, pos_of(c.dy), h)
-    t_end = c.step.astype(dtype) * h
-    t_land = jnp.where(c.landed, t_end - (1.0 - s) * h, t_end)
-    x_land = jnp.where(c.landed, point[0], p1[0])
-    y_land = jnp.where(c.landed, point[1], p1[1])
-    return landing_outputs(conditions, c.landed, x_land, y_land, t_land, -c.zmin, alpha0, traj)
+            traj = Trajectory(t=jnp.arange(pr.n_steps + 1, dtype=ys.dtype) * pr.h, y=ys, valid=valid)
+    return pr.finish(c, traj)
 
 
 def landing_outputs(conditions: Conditions, landed, x_land, y_land, t_land, max_height, alpha0, traj=None) -> Flight:

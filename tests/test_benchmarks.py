@@ -35,7 +35,7 @@ def test_scaling_script_smoke(tmp_path):
     env = dict(os.environ)
     env.pop("XLA_FLAGS", None)
     r = subprocess.run(
-        [sys.executable, str(ROOT / "benchmarks" / "scaling.py"), "--quick", "--parts", "kernel", "--out", str(out)],
+        [sys.executable, str(ROOT / "benchmarks" / "scaling.py"), "--quick", "--parts", "kernel,floor", "--out", str(out)],
         env=env, capture_output=True, text=True, timeout=600,
     )
     assert r.returncode == 0, r.stderr[-3000:]
@@ -43,6 +43,11 @@ def test_scaling_script_smoke(tmp_path):
     assert set(res["kernel"]) == {"16", "256"}
     for row in res["kernel"].values():
         assert row["us_per_iteration"] > 0 and row["ns_per_lane_step"] > 0 and row["fused_kernels_in_module"] > 0
+    fl = res["floor"]
+    assert set(fl["ns_per_lane_step"]) == {"full", "vacuum"} and fl["sweet_mean_useful_steps"] > 50
+    # the ceiling is devices / (time per lane-step x useful steps per throw)
+    for k, ns in fl["ns_per_lane_step"].items():
+        assert abs(fl["ceiling_traj_per_s"][k] * ns * 1e-9 * fl["sweet_mean_useful_steps"] - 2) < 1e-6
     bad = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "scaling.py"), "--parts", "kernl"],
                          env=env, capture_output=True, text=True, timeout=600)
     assert bad.returncode == 2 and "valid parts are" in bad.stderr
@@ -63,3 +68,12 @@ def test_scaling_chunk_waste_arithmetic():
     assert mod._executed(steps, steps, 1, 2) == 2 * 1 + 2 * 7 + 2 * 100
     # two devices split the rows in halves before chunking: (1,100,1) and (100,5,7)
     assert mod._executed(steps, None, 2, 2) == (2 * 100 + 1) + (2 * 100 + 7)
+    # work queue, one device, 2 lanes, longest first: (100, 100) then (7, 5), (1, 1);
+    # refill every 50 steps: 2 x 100 steps to finish the two long ones, then 7 (5 and
+    # 7 run together, the lane of 5 idles 2 steps), then 1 for the two 1s.
+    total, refills = mod._executed_queue(steps, steps, 1, 2, 50)
+    assert total == 2 * 100 + 2 * 7 + 2 * 1 and refills == 4
+    # refill every step: lanes (100, 7) and (100, 5, 1, 1) both end at step 107
+    total, refills = mod._executed_queue(steps, steps, 1, 2, 1)
+    assert total == 2 * 107 and refills == 107
+

@@ -139,6 +139,31 @@ def sharded_simulate(
     return map_sharded(one, x, mesh=mesh, chunk=chunk, sort_key=key)
 
 
+def _sharded_sorted(local: Callable, x, mesh: Mesh, sort_key: Callable | None, descending: bool = False) -> Flight:
+    """``local(xl) -> Flight`` on each device's rows of ``x: float[B, 14]`` (``shard_map``
+    over ``mesh``), the rows first ordered by ``sort_key`` (ascending, or descending)
+    and the results put back in the input order. Pads B to a multiple of the device
+    count with copies of row 0 and trims the result."""
+    b = x.shape[0]
+    x = _pad_rows(x, mesh.devices.size)
+
+    def on_device(xl):
+        if sort_key is None:
+            return local(xl)
+        key = jax.vmap(sort_key)(xl)
+        perm = jnp.argsort(-key if descending else key, stable=True)
+        out = local(xl[perm])
+        # back to the input order: row perm[j] of the input is row j here
+        return jax.tree_util.tree_map(lambda a: jnp.zeros_like(a).at[perm].set(a), out)
+
+    out = jax.shard_map(
+        on_device, mesh=mesh, in_specs=PartitionSpec("batch"), out_specs=PartitionSpec("batch"), check_vma=False
+    )(x)
+    if x.shape[0] != b:
+        out = jax.tree_util.tree_map(lambda a: a[:b], out)
+    return out
+
+
 def map_sharded(
     one: Callable, x, *, mesh: Mesh, chunk: int = DEFAULT_CHUNK, sort_key: Callable | None = None
 ) -> Flight:
@@ -149,32 +174,20 @@ def map_sharded(
     ``sort_key(x[14]) -> scalar``, if given, orders each device's throws (ascending)
     before chunking, e.g. by expected cost; results come back in the input order.
     """
-    b = x.shape[0]
-    x = _pad_rows(x, mesh.devices.size)
 
     def local(xl):
         n = xl.shape[0]
-        if sort_key is not None:
-            perm = jnp.argsort(jax.vmap(sort_key)(xl), stable=True)
-            xl = xl[perm]
         # Whole chunks only: lax.map would compile a second copy of the kernel for a
-        # remainder. (The padding copies of row 0 land in the last chunk, which holds
+        # remainder. (The padding copies of a row land in the last chunk, which holds
         # the costliest throws after sorting anyway.)
         size = min(chunk, n)
         xl = _pad_rows(xl, size)
         out = jax.lax.map(lambda xi: _strip(one(xi)), xl, batch_size=size)
         if xl.shape[0] != n:
             out = jax.tree_util.tree_map(lambda a: a[:n], out)
-        if sort_key is not None:  # back to the input order: row perm[j] of the input is row j here
-            out = jax.tree_util.tree_map(lambda a: jnp.zeros_like(a).at[perm].set(a), out)
         return out
 
-    out = jax.shard_map(
-        local, mesh=mesh, in_specs=PartitionSpec("batch"), out_specs=PartitionSpec("batch"), check_vma=False
-    )(x)
-    if x.shape[0] != b:
-        out = jax.tree_util.tree_map(lambda a: a[:b], out)
-    return out
+    return _sharded_sorted(local, x, mesh, sort_key)
 
 
 def _queue_local(program: Callable, xl, lanes: int, refill_every: int) -> Flight:
@@ -261,25 +274,7 @@ def queue_sharded(
         raise ValueError(f"lanes = {lanes!r}: valid values are integers >= 1")
     if not (isinstance(refill_every, int) and refill_every >= 1):
         raise ValueError(f"refill_every = {refill_every!r}: valid values are integers >= 1")
-    b = x.shape[0]
-    x = _pad_rows(x, mesh.devices.size)
-
-    def local(xl):
-        perm = None
-        if sort_key is not None:
-            perm = jnp.argsort(-jax.vmap(sort_key)(xl), stable=True)
-            xl = xl[perm]
-        out = _queue_local(program, xl, lanes, refill_every)
-        if perm is not None:
-            out = jax.tree_util.tree_map(lambda a: jnp.zeros_like(a).at[perm].set(a), out)
-        return out
-
-    out = jax.shard_map(
-        local, mesh=mesh, in_specs=PartitionSpec("batch"), out_specs=PartitionSpec("batch"), check_vma=False
-    )(x)
-    if x.shape[0] != b:
-        out = jax.tree_util.tree_map(lambda a: a[:b], out)
-    return out
+    return _sharded_sorted(lambda xl: _queue_local(program, xl, lanes, refill_every), x, mesh, sort_key, descending=True)
 
 
 def _call_multiprocess(run, x: np.ndarray, mesh: Mesh) -> Flight:

@@ -161,7 +161,7 @@ def _executed_queue(steps, key, n_dev, lanes, every):
     queue is empty and every lane has landed. Returns ``(lane-steps, rounds)``."""
     n = len(steps)
     per = -(-n // n_dev)
-    total, refills = 0.0, 0
+    total, rounds = 0.0, 0
     for d in range(n_dev):
         idx = np.arange(d * per, min((d + 1) * per, n))
         q = steps[idx[np.argsort(-key[idx], kind="stable")]]
@@ -171,13 +171,13 @@ def _executed_queue(steps, key, n_dev, lanes, every):
             run = min(every, left[active].max())  # the loop exits early once all have landed
             left[active] -= run
             total += m * run
-            refills += 1
+            rounds += 1
             for j in np.flatnonzero(active & (left <= 0)):
                 if nxt < len(q):
                     left[j], nxt = q[nxt], nxt + 1
                 else:
                     active[j] = False
-    return total, refills
+    return total, rounds
 
 
 def part_chunks(sets, n, chunk):
@@ -206,8 +206,8 @@ def part_chunks(sets, n, chunk):
             rows[name] = {"executed_per_useful_step": waste, "seconds": t, "traj_per_s": n / t}
             print(f"  chunks {sname:5s} {name:18s}: {waste:5.3f} lane-steps per useful step  {n / t:8.0f} traj/s", flush=True)
         for every in (8, 16, 32, 64):  # the work-queue model: arithmetic only
-            lane_steps, refills = _executed_queue(steps, est, mesh.devices.size, chunk, every)
-            row = {"executed_per_useful_step": lane_steps / steps.sum(), "rounds": refills}
+            lane_steps, rounds = _executed_queue(steps, est, mesh.devices.size, chunk, every)
+            row = {"executed_per_useful_step": lane_steps / steps.sum(), "rounds": rounds}
             timing = ""
             if every == DEFAULT_REFILL_EVERY:  # and the package's queue driver, timed
                 sim = make_batch_simulator(cond, driver="queue", chunk=chunk, refill_every=every)
@@ -216,20 +216,26 @@ def part_chunks(sets, n, chunk):
                 timing = f"  {n / t:8.0f} traj/s (driver='queue')"
             rows[f"work queue, refill every {every}"] = row
             print(f"  queue  {sname:5s} refill every {every:2d} steps: {lane_steps / steps.sum():5.3f} lane-steps per useful"
-                  f" step ({refills} rounds){timing}", flush=True)
+                  f" step ({rounds} rounds){timing}", flush=True)
         out[sname] = rows
     return out
 
 
-def part_kernel(sizes, t_max=2.0):
+def _cut_sweet_kernel(lanes, t_max, aero=None):
+    """``(X, run, n_steps)``: ``lanes`` identical sweet-spot throws on device 0 and one
+    vmapped while loop over them cut at ``t_max`` (``n_steps`` steps of 20 ms, no lane
+    lands first)."""
     from discus_jax.variables import SWEET_SPOT
 
-    dev = jax.devices()[0]
-    n_steps = int(round(t_max / AUTO_STEP.h_max))
+    X = jax.device_put(np.repeat(np.asarray(SWEET_SPOT, np.float32)[None], lanes, 0), jax.devices()[0])
+    run = jax.jit(jax.vmap(lambda x: simulate(x, aero=aero, t_max=t_max, formulation="inertial", loop="while").distance))
+    return X, run, int(round(t_max / AUTO_STEP.h_max))
+
+
+def part_kernel(sizes, t_max=2.0):
     out = {}
     for b in sizes:
-        X = jax.device_put(np.repeat(np.asarray(SWEET_SPOT, np.float32)[None], b, 0), dev)  # runs on dev
-        run = jax.jit(jax.vmap(lambda x: simulate(x, t_max=t_max, formulation="inertial", loop="while").distance))
+        X, run, n_steps = _cut_sweet_kernel(b, t_max)
         t, _ = timed(run, X)
         fusions = run.lower(X).compile().as_text().count(" fusion(")
         out[str(b)] = {"us_per_iteration": t / n_steps * 1e6, "ns_per_lane_step": t / n_steps / b * 1e9,
@@ -243,16 +249,11 @@ def part_floor(sweet, reps=40, t_max=2.0, lanes=256):
     import dataclasses
 
     from discus_jax.integrate import _default_aero
-    from discus_jax.variables import SWEET_SPOT
 
-    dev = jax.devices()[0]
-    n_steps = int(round(t_max / AUTO_STEP.h_max))
-    X = jax.device_put(np.repeat(np.asarray(SWEET_SPOT, np.float32)[None], lanes, 0), dev)
     full = _default_aero()
     runs = {}
     for name, aero in (("full", full), ("vacuum", dataclasses.replace(full, enabled=False))):
-        runs[name] = jax.jit(jax.vmap(lambda x, aero=aero: simulate(
-            x, aero=aero, t_max=t_max, formulation="inertial", loop="while").distance))
+        X, runs[name], n_steps = _cut_sweet_kernel(lanes, t_max, aero)
         jax.block_until_ready(runs[name](X))
     ts = {k: [] for k in runs}
     for _ in range(reps):  # interleaved: slow drifts of the VM hit both alike

@@ -123,20 +123,31 @@ def sharded_simulate(
     ``"queue"`` runs each device's throws through :func:`queue_sharded` instead
     (``chunk`` lanes, refilled every ``refill_every`` steps); the results are the same.
     """
+    _check_driver(driver, chunk, refill_every)
     dt = resolve_dt(dt, formulation, aero)
-    key = lambda xi: expected_steps(to_si(xi), conditions, dt)  # noqa: E731
+
+    def key(xi):
+        return expected_steps(to_si(xi), conditions, dt)
+
     if driver == "queue":
         return queue_sharded(
             lambda xi: throw_program(xi, conditions, aero, dt=dt, t_max=t_max, formulation=formulation),
             x, mesh=mesh, lanes=chunk, refill_every=refill_every, sort_key=key,
         )
-    if driver != "chunks":
-        raise ValueError(f"driver = {driver!r}: valid values are {', '.join(map(repr, DRIVERS))}")
 
     def one(xi):
         return simulate(xi, conditions, aero, dt=dt, t_max=t_max, formulation=formulation, loop="while")
 
     return map_sharded(one, x, mesh=mesh, chunk=chunk, sort_key=key)
+
+
+def _check_driver(driver: str, lanes: int, refill_every: int) -> None:
+    if driver not in DRIVERS:
+        raise ValueError(f"driver = {driver!r}: valid values are {', '.join(map(repr, DRIVERS))}")
+    if not (isinstance(lanes, int) and lanes >= 1):
+        raise ValueError(f"chunk (lanes) = {lanes!r}: valid values are integers >= 1")
+    if driver == "queue" and not (isinstance(refill_every, int) and refill_every >= 1):
+        raise ValueError(f"refill_every = {refill_every!r}: valid values are integers >= 1")
 
 
 def _sharded_sorted(local: Callable, x, mesh: Mesh, sort_key: Callable | None, descending: bool = False) -> Flight:
@@ -200,8 +211,9 @@ def _queue_local(program: Callable, xl, lanes: int, refill_every: int) -> Flight
     (``jnp.nonzero(..., size=M)``): their :class:`Flight` is computed and scattered
     to their rows of the output, and they take the next M rows of the queue (a
     finished lane beyond the M waits a round), so finishing and starting cost M
-    lanes' work, not L. The rounds stop when the queue is empty and no lane is live. A throw's constants are rebuilt from its design where
-    needed (``program`` is pure), so only the integrator state is carried.
+    lanes' work, not L. The rounds stop when the queue is empty and no lane is live.
+    A throw's constants are rebuilt from its design where needed (``program`` is
+    pure), so only the integrator state is carried.
     """
     n = xl.shape[0]
     L = min(lanes, n)
@@ -270,10 +282,7 @@ def queue_sharded(
     longest throws start first, so the last round holds short ones); results come
     back in the input order.
     """
-    if not (isinstance(lanes, int) and lanes >= 1):
-        raise ValueError(f"lanes = {lanes!r}: valid values are integers >= 1")
-    if not (isinstance(refill_every, int) and refill_every >= 1):
-        raise ValueError(f"refill_every = {refill_every!r}: valid values are integers >= 1")
+    _check_driver("queue", lanes, refill_every)
     return _sharded_sorted(lambda xl: _queue_local(program, xl, lanes, refill_every), x, mesh, sort_key, descending=True)
 
 
@@ -317,6 +326,7 @@ def make_batch_simulator(
     the simulator with the same ``X``; the throws are split over all hosts' devices
     and every process gets the whole result (NumPy arrays).
     """
+    _check_driver(driver, chunk, refill_every)  # before anything is traced or run
     if aero is None:
         from .integrate import _default_aero
 

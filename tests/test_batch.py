@@ -68,6 +68,8 @@ def test_batch_driver_bad_values():
         make_batch_simulator(driver="fifo")(X)
     with pytest.raises(ValueError, match="refill_every = 0: valid values are integers >= 1"):
         make_batch_simulator(driver="queue", refill_every=0)(X)
+    with pytest.raises(ValueError, match=r"chunk \(lanes\) = 0: valid values are integers >= 1"):
+        make_batch_simulator(chunk=0)
 
 
 def test_sharded_output_is_sharded():

@@ -71,9 +71,9 @@ def test_scaling_chunk_waste_arithmetic():
     # work queue, one device, 2 lanes, longest first: (100, 100) then (7, 5), (1, 1);
     # refill every 50 steps: 2 x 100 steps to finish the two long ones, then 7 (5 and
     # 7 run together, the lane of 5 idles 2 steps), then 1 for the two 1s.
-    total, refills = mod._executed_queue(steps, steps, 1, 2, 50)
-    assert total == 2 * 100 + 2 * 7 + 2 * 1 and refills == 4
+    total, rounds = mod._executed_queue(steps, steps, 1, 2, 50)
+    assert total == 2 * 100 + 2 * 7 + 2 * 1 and rounds == 4
     # refill every step: lanes (100, 7) and (100, 5, 1, 1) both end at step 107
-    total, refills = mod._executed_queue(steps, steps, 1, 2, 1)
-    assert total == 2 * 107 and refills == 107
+    total, rounds = mod._executed_queue(steps, steps, 1, 2, 1)
+    assert total == 2 * 107 and rounds == 107
 

@@ -3,13 +3,17 @@
 Usage (on the lent machine, e.g. ``timeout 480 python benchmarks/gpu.py``)::
 
     python benchmarks/gpu.py [--sizes 1e4,1e5,1e6,1e7] [--chunks-per-device 1,4]
-                             [--budget-s 60] [--out benchmarks/results/gpu_<host>.json]
+                             [--drivers chunks,queue] [--budget-s 60]
+                             [--out benchmarks/results/gpu_<host>.json]
 
 For the ``inertial`` formulation with the per-throw step rule (``auto``, the batch
 default) and at a fixed 2.5 ms, float32, on the two release sets of
 ``throughput.py`` (``sweet``, ``ga``): trajectories/s per batch size and per
 chunking (each device's share split into K chunks after sorting by expected step count; K = 1
-is one vmapped while loop per device), compile time, device memory, and the
+is one vmapped while loop per device) and per batch driver (``chunks``; ``queue``,
+the work queue with ``per-device share / K`` lanes refilled every 16 steps, timed
+for K >= 2 only: with K = 1 every throw has a lane from the start and the queue is
+the single chunk), compile time, device memory, and the
 worst distance error on the 200 releases cached in
 ``benchmarks/results/reference_cache.npz`` (diffrax float64; nothing is
 recomputed on the device, a missing cache entry is an error). A size whose
@@ -37,7 +41,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import baselines as B  # noqa: E402
 from machine import machine_info, write_json  # noqa: E402
 
-from discus_jax.batch import make_batch_simulator  # noqa: E402
+from discus_jax.batch import DRIVERS, make_batch_simulator  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
 REF_CACHE = HERE / "results" / "reference_cache.npz"
@@ -62,6 +66,14 @@ def _ints(text: str) -> list[int]:
         raise argparse.ArgumentTypeError(f"{text!r}: give comma-separated whole numbers") from None
     if not out or min(out) < 1:
         raise argparse.ArgumentTypeError(f"{text!r}: values must be >= 1")
+    return out
+
+
+def _drivers(text: str) -> list[str]:
+    out = [t.strip() for t in text.split(",") if t.strip()]
+    bad = [t for t in out if t not in DRIVERS]
+    if not out or bad:
+        raise argparse.ArgumentTypeError(f"--drivers {text!r}: valid drivers are {', '.join(DRIVERS)}")
     return out
 
 
@@ -92,6 +104,7 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--sizes", type=_sizes, default=_sizes("1e4,1e5,1e6,1e7"))
     ap.add_argument("--chunks-per-device", type=_ints, default=[1, 4])
+    ap.add_argument("--drivers", type=_drivers, default=list(DRIVERS))
     ap.add_argument("--budget-s", type=float, default=60.0, help="skip a size estimated to take longer per call")
     ap.add_argument("--total-s", type=float, default=420.0, help="stop starting new measurements after this")
     ap.add_argument("--n-ref", type=int, default=200)
@@ -112,44 +125,45 @@ def main(argv=None) -> int:
     def save():
         write_json(out, res)
 
-    print(f"  {'variant':<15} {'K':>2} {'batch':>9} {'set':>6} {'traj/s':>14} {'call s':>8} {'compile s':>9}  worst err",
+    print(f"  {'variant':<15} {'driver':<6} {'K':>2} {'batch':>9} {'set':>6} {'traj/s':>14} {'call s':>8} {'compile s':>9}  worst err",
           flush=True)
-    for name, dt in VARIANTS.items():
-        for k in a.chunks_per_device:
-            rate = {}
-            for n in a.sizes:
-                if time.perf_counter() - t_start > a.total_s:
-                    print(f"  stopping: --total-s {a.total_s:g} s reached", flush=True)
-                    save()
-                    return 0
-                per_dev = -(-n // n_dev)
-                sim = make_batch_simulator(dt=dt, chunk=max(1, -(-per_dev // k)))
-                for sname in ("sweet", "ga"):
-                    if sname in rate and n / rate[sname] > a.budget_s:
-                        print(f"  {name:<15} {k:2d} {n:9d} {sname:>6}  skipped (est. {n / rate[sname]:.0f} s)", flush=True)
-                        continue
-                    X = sets[sname][:n]
-                    t0 = time.perf_counter()
-                    jax.block_until_ready(sim(X).distance)
-                    t1 = time.perf_counter()
-                    fl = sim(X)
-                    jax.block_until_ready(fl.distance)
-                    t2 = time.perf_counter()
-                    rate[sname] = n / (t2 - t1)
-                    err = None
-                    if n >= half:
-                        idx = slice(0, half) if sname == "sweet" else slice(half, 2 * half)
-                        d = np.asarray(sim(Xr[idx]).distance, float)
-                        err = float(np.nanmax(np.abs(d - ref[idx])))
-                    row = {"variant": name, "dt": dt, "chunks_per_device": k, "batch": n, "set": sname,
-                           "traj_per_s": rate[sname], "call_s": t2 - t1, "compile_s": max(0.0, (t1 - t0) - (t2 - t1)),
-                           "worst_err_m": err, "device_memory": _memory()}
-                    res["runs"].append(row)
-                    e_txt = "" if err is None else f"{err * 100:.3f} cm"
-                    print(f"  {name:<15} {k:2d} {n:9d} {sname:>6} {rate[sname]:14,.0f} {t2 - t1:8.3f} "
-                          f"{row['compile_s']:9.2f}  {e_txt}", flush=True)
-                    save()
-                del sim
+    configs = [(name, dt, drv, k) for name, dt in VARIANTS.items() for drv in a.drivers for k in a.chunks_per_device
+               if not (drv == "queue" and k == 1)]
+    for name, dt, drv, k in configs:
+        rate = {}
+        for n in a.sizes:
+            if time.perf_counter() - t_start > a.total_s:
+                print(f"  stopping: --total-s {a.total_s:g} s reached", flush=True)
+                save()
+                return 0
+            per_dev = -(-n // n_dev)
+            sim = make_batch_simulator(dt=dt, chunk=max(1, -(-per_dev // k)), driver=drv)
+            for sname in ("sweet", "ga"):
+                tag = f"  {name:<15} {drv:<6} {k:2d} {n:9d} {sname:>6}"
+                if sname in rate and n / rate[sname] > a.budget_s:
+                    print(f"{tag}  skipped (est. {n / rate[sname]:.0f} s)", flush=True)
+                    continue
+                X = sets[sname][:n]
+                t0 = time.perf_counter()
+                jax.block_until_ready(sim(X).distance)
+                t1 = time.perf_counter()
+                fl = sim(X)
+                jax.block_until_ready(fl.distance)
+                t2 = time.perf_counter()
+                rate[sname] = n / (t2 - t1)
+                err = None
+                if n >= half:
+                    idx = slice(0, half) if sname == "sweet" else slice(half, 2 * half)
+                    d = np.asarray(sim(Xr[idx]).distance, float)
+                    err = float(np.nanmax(np.abs(d - ref[idx])))
+                row = {"variant": name, "dt": dt, "driver": drv, "chunks_per_device": k, "batch": n, "set": sname,
+                       "traj_per_s": rate[sname], "call_s": t2 - t1, "compile_s": max(0.0, (t1 - t0) - (t2 - t1)),
+                       "worst_err_m": err, "device_memory": _memory()}
+                res["runs"].append(row)
+                e_txt = "" if err is None else f"{err * 100:.3f} cm"
+                print(f"{tag} {rate[sname]:14,.0f} {t2 - t1:8.3f} {row['compile_s']:9.2f}  {e_txt}", flush=True)
+                save()
+            del sim
     best = max((r["traj_per_s"] for r in res["runs"]), default=0.0)
     res["best_traj_per_s"] = best
     save()

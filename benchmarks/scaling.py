@@ -33,13 +33,15 @@ chunk 256, 2 forced CPU devices):
    (100 steps of 20 ms, no early exit): time per while-loop iteration against B,
    which separates the fixed cost of an iteration (XLA's per-kernel dispatch) from
    the cost per lane-step.
-5. ``floor``: one device, 256 sweet-spot throws cut at ``t_max = 2 s``: the full
-   model against the same loop in vacuum (``AeroModel(enabled=False)``: no
-   aerodynamic lookup, force or moment; the integrator, the Lawson rotation and
-   the landing test unchanged), timed in interleaved pairs (median ratio). With the
-   sweet set's mean useful step count per throw (from real flight times) this gives
-   the ceiling of trajectories/s on both devices that the loop itself allows, for
-   the full model and for an aerodynamics-free one.
+5. ``floor``: the batch simulator on all devices (the configuration the targets are
+   about), 8,192 sweet-spot releases, the full model against the same simulator in
+   vacuum (``AeroModel(enabled=False)``: no AoA, lookup, force or moment, so H stays
+   constant; the integrator, the Lawson rotation, the landing test and the drivers
+   unchanged), timed in interleaved pairs. Each model's time is divided by its own
+   useful steps (real flight times), giving core-ns per throw-step, and the ceiling
+   of trajectories/s at the full model's step count that each cost allows. (An earlier
+   version timed one device while the other core idled, which XLA
+   used for independent kernels: it overstated the vacuum loop's cost 1.3-1.6x.)
 
 Timings: the fastest of 5 calls after a compile call. Printed and written as JSON
 (default ``benchmarks/results/scaling_<host>.json``; ``..._quick.json`` with ``--quick``).
@@ -221,14 +223,14 @@ def part_chunks(sets, n, chunk):
     return out
 
 
-def _cut_sweet_kernel(lanes, t_max, aero=None):
+def _cut_sweet_kernel(lanes, t_max):
     """``(X, run, n_steps)``: ``lanes`` identical sweet-spot throws on device 0 and one
     vmapped while loop over them cut at ``t_max`` (``n_steps`` steps of 20 ms, no lane
     lands first)."""
     from discus_jax.variables import SWEET_SPOT
 
     X = jax.device_put(np.repeat(np.asarray(SWEET_SPOT, np.float32)[None], lanes, 0), jax.devices()[0])
-    run = jax.jit(jax.vmap(lambda x: simulate(x, aero=aero, t_max=t_max, formulation="inertial", loop="while").distance))
+    run = jax.jit(jax.vmap(lambda x: simulate(x, t_max=t_max, formulation="inertial", loop="while").distance))
     return X, run, int(round(t_max / AUTO_STEP.h_max))
 
 
@@ -245,35 +247,40 @@ def part_kernel(sizes, t_max=2.0):
     return out
 
 
-def part_floor(sweet, reps=40, t_max=2.0, lanes=256):
+def part_floor(sweet, reps=20):
     import dataclasses
 
     from discus_jax.integrate import _default_aero
 
     full = _default_aero()
-    runs = {}
-    for name, aero in (("full", full), ("vacuum", dataclasses.replace(full, enabled=False))):
-        X, runs[name], n_steps = _cut_sweet_kernel(lanes, t_max, aero)
-        jax.block_until_ready(runs[name](X))
-    ts = {k: [] for k in runs}
+    X = sweet.astype(np.float32)
+    sims = {"full": make_batch_simulator(aero=full), "vacuum": make_batch_simulator(aero=dataclasses.replace(full, enabled=False))}
+    steps = {}
+    for k, sim in sims.items():  # compile, and each model's own useful steps (real flight times)
+        st, _ = steps_of(X, sim(X).flight_time)
+        steps[k] = float(st.mean())
+    ts = {k: [] for k in sims}
     for _ in range(reps):  # interleaved: slow drifts of the VM hit both alike
-        for k, r in runs.items():
+        for k, sim in sims.items():
             t0 = time.perf_counter()
-            jax.block_until_ready(r(X))
+            jax.block_until_ready(sim(X).distance)
             ts[k].append(time.perf_counter() - t0)
-    ns = {k: min(v) / n_steps / lanes * 1e9 for k, v in ts.items()}
-    ratio = float(np.median(np.asarray(ts["vacuum"]) / np.asarray(ts["full"])))
-    X_s = sweet.astype(np.float32)
-    fl = make_batch_simulator()(X_s)
-    steps, _ = steps_of(X_s, fl.flight_time)
-    mean_steps = float(steps.mean())
     n_dev = len(jax.devices())
-    out = {"ns_per_lane_step": ns, "vacuum_over_full_median": ratio, "sweet_mean_useful_steps": mean_steps,
-           "ceiling_traj_per_s": {k: n_dev / (v * 1e-9 * mean_steps) for k, v in ns.items()}}
-    for k, v in ns.items():
-        print(f"  floor {k:6s}: {v:6.1f} ns per lane-step  -> at most {out['ceiling_traj_per_s'][k]:9.0f} traj/s on "
-              f"{n_dev} devices for the sweet set ({mean_steps:.0f} useful steps per throw)", flush=True)
-    print(f"  floor: vacuum / full time, median of {reps} interleaved pairs: {ratio:.2f}", flush=True)
+    n = X.shape[0]
+    core_ns = {k: n_dev * min(v) / (n * steps[k]) * 1e9 for k, v in ts.items()}
+    per_step = {k: np.asarray(v) / steps[k] for k, v in ts.items()}
+    ratio = float(np.median(per_step["vacuum"] / per_step["full"]))
+    ref = steps["full"]
+    out = {"n": n, "devices": n_dev, "traj_per_s": {k: n / min(v) for k, v in ts.items()}, "useful_steps": steps,
+           "core_ns_per_step": core_ns, "vacuum_over_full_median": ratio,
+           "ceiling_traj_per_s": {k: n_dev / (v * 1e-9 * ref) for k, v in core_ns.items()},
+           "budget_ns_per_step_for_1e5": n_dev / 1e5 / ref * 1e9}
+    for k in sims:
+        print(f"  floor {k:6s}: {out['traj_per_s'][k]:9.0f} traj/s, {steps[k]:5.1f} useful steps per throw, "
+              f"{core_ns[k]:6.1f} core-ns per throw-step -> {out['ceiling_traj_per_s'][k]:9.0f} traj/s at the full "
+              f"model's {ref:.0f} steps", flush=True)
+    print(f"  floor: vacuum / full cost per throw-step, median of {reps} interleaved pairs: {ratio:.2f}; "
+          f"100,000 traj/s needs <= {out['budget_ns_per_step_for_1e5']:.0f} core-ns per throw-step", flush=True)
     return out
 
 
@@ -312,8 +319,8 @@ def main(argv=None):
         print("4. kernel cost per while-loop iteration (one device)", flush=True)
         res["kernel"] = part_kernel((16, 256) if quick else (16, 64, 256, 1024, 4096))
     if "floor" in parts:
-        print("5. the loop's floor: full model vs vacuum (one device)", flush=True)
-        res["floor"] = part_floor(sets["sweet"][:1024 if quick else 8192], reps=6 if quick else 40)
+        print("5. the loop's floor: full model vs vacuum (batch simulator, all devices)", flush=True)
+        res["floor"] = part_floor(sets["sweet"][:1024 if quick else 8192], reps=6 if quick else 20)
     res["machine"]["loadavg_end"] = list(os.getloadavg())
     sub = "" if parts == ALL_PARTS else "_" + "_".join(sorted(parts))
     name = f"scaling_{platform.node() or 'host'}{sub}{'_quick' if quick else ''}.json"

@@ -16,8 +16,10 @@ batching, compilation and sharding from outside:
     takes the next throw of the device's queue (longest expected first), so no lane
     idles for long while others fly on. Same results (tests), fewer wasted
     lane-steps where flight lengths differ widely (GA box: 1.01 per useful step
-    against the chunks' 1.31), but each round has its own cost: on the 2-core CPU
-    VM it is within a few per cent of ``"chunks"`` either way
+    against the chunks' 1.31). Alone on a CPU core that makes it 1.4-1.6x faster on
+    the GA box, but with two CPU devices in one process the runtime's overhead falls
+    on its rounds (``experiments/client_devices.py``: the same compiled program),
+    and on the 2-core VM it ends within a few per cent of ``"chunks"`` either way
     (``benchmarks/README.md``), so ``"chunks"`` stays the default.
 
 On a CPU host force several devices (:func:`use_cpu_devices`, i.e.

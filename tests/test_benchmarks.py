@@ -21,8 +21,9 @@ def test_gpu_script_smoke(tmp_path):
     assert r.returncode == 0, r.stderr[-3000:]
     res = json.loads(out.read_text())
     runs = res["runs"]
-    assert {(x["variant"], x["batch"], x["set"]) for x in runs} == {
-        (v, n, s) for v in ("inertial", "inertial-2.5ms") for n in (40, 80) for s in ("sweet", "ga")
+    assert {(x["variant"], x["driver"], x["batch"], x["set"]) for x in runs} == {
+        (v, d, n, s) for v in ("inertial", "inertial-2.5ms") for d in ("chunks", "queue") for n in (40, 80)
+        for s in ("sweet", "ga")
     }
     assert all(x["traj_per_s"] > 0 for x in runs)
     errs = [x["worst_err_m"] for x in runs if x["worst_err_m"] is not None]
@@ -44,10 +45,14 @@ def test_scaling_script_smoke(tmp_path):
     for row in res["kernel"].values():
         assert row["us_per_iteration"] > 0 and row["ns_per_lane_step"] > 0 and row["fused_kernels_in_module"] > 0
     fl = res["floor"]
-    assert set(fl["ns_per_lane_step"]) == {"full", "vacuum"} and fl["sweet_mean_useful_steps"] > 50
-    # the ceiling is devices / (time per lane-step x useful steps per throw)
-    for k, ns in fl["ns_per_lane_step"].items():
-        assert abs(fl["ceiling_traj_per_s"][k] * ns * 1e-9 * fl["sweet_mean_useful_steps"] - 2) < 1e-6
+    assert set(fl["core_ns_per_step"]) == {"full", "vacuum"} and fl["devices"] == 2
+    assert fl["useful_steps"]["full"] > 50 and fl["useful_steps"]["vacuum"] > 50
+    # cost per throw-step = devices x time / (throws x useful steps); the ceiling is the
+    # throughput that cost allows at the full model's step count
+    for k, ns in fl["core_ns_per_step"].items():
+        assert abs(ns * 1e-9 * fl["traj_per_s"][k] * fl["useful_steps"][k] - 2) < 1e-6
+        assert abs(fl["ceiling_traj_per_s"][k] * ns * 1e-9 * fl["useful_steps"]["full"] - 2) < 1e-6
+    assert abs(fl["budget_ns_per_step_for_1e5"] * 1e-9 * 1e5 * fl["useful_steps"]["full"] - 2) < 1e-6
     bad = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "scaling.py"), "--parts", "kernl"],
                          env=env, capture_output=True, text=True, timeout=600)
     assert bad.returncode == 2 and "valid parts are" in bad.stderr

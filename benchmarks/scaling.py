@@ -40,8 +40,10 @@ chunk 256, 2 forced CPU devices):
    unchanged), timed in interleaved pairs. Each model's time is divided by its own
    useful steps (real flight times), giving core-ns per throw-step, and the ceiling
    of trajectories/s at the full model's step count that each cost allows. (An earlier
-   version timed one device while the other core idled, which XLA
-   used for independent kernels: it overstated the vacuum loop's cost 1.3-1.6x.)
+   version timed one device's loop while the other core idled, which XLA may use
+   for independent kernels; rerun in the fifth session it gave 194.8 ns per
+   lane-step for the full model against 310.7 core-ns here, so it does not stand
+   for the two-device configuration.)
 
 Timings: the fastest of 5 calls after a compile call. Printed and written as JSON
 (default ``benchmarks/results/scaling_<host>.json``; ``..._quick.json`` with ``--quick``).

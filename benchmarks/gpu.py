@@ -110,6 +110,10 @@ def main(argv=None) -> int:
     ap.add_argument("--n-ref", type=int, default=200)
     ap.add_argument("--out", type=Path, default=None)
     a = ap.parse_args(argv)
+    configs = [(name, dt, drv, k) for name, dt in VARIANTS.items() for drv in a.drivers for k in a.chunks_per_device
+               if not (drv == "queue" and k == 1)]
+    if not configs:
+        ap.error("--drivers queue times K >= 2 only: add a --chunks-per-device value of at least 2")
     t_start = time.perf_counter()
     info = machine_info()
     host = platform.node() or "host"
@@ -127,8 +131,6 @@ def main(argv=None) -> int:
 
     print(f"  {'variant':<15} {'driver':<6} {'K':>2} {'batch':>9} {'set':>6} {'traj/s':>14} {'call s':>8} {'compile s':>9}  worst err",
           flush=True)
-    configs = [(name, dt, drv, k) for name, dt in VARIANTS.items() for drv in a.drivers for k in a.chunks_per_device
-               if not (drv == "queue" and k == 1)]
     for name, dt, drv, k in configs:
         rate = {}
         for n in a.sizes:

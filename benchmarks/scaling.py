@@ -56,6 +56,7 @@ from discus_jax.batch import DEFAULT_CHUNK, DEFAULT_REFILL_EVERY, use_cpu_device
 use_cpu_devices(2)
 
 import argparse  # noqa: E402
+import dataclasses  # noqa: E402
 import os  # noqa: E402
 import platform  # noqa: E402
 import sys  # noqa: E402
@@ -225,21 +226,15 @@ def part_chunks(sets, n, chunk):
     return out
 
 
-def _cut_sweet_kernel(lanes, t_max):
-    """``(X, run, n_steps)``: ``lanes`` identical sweet-spot throws on device 0 and one
-    vmapped while loop over them cut at ``t_max`` (``n_steps`` steps of 20 ms, no lane
-    lands first)."""
+def part_kernel(sizes, t_max=2.0):
     from discus_jax.variables import SWEET_SPOT
 
-    X = jax.device_put(np.repeat(np.asarray(SWEET_SPOT, np.float32)[None], lanes, 0), jax.devices()[0])
-    run = jax.jit(jax.vmap(lambda x: simulate(x, t_max=t_max, formulation="inertial", loop="while").distance))
-    return X, run, int(round(t_max / AUTO_STEP.h_max))
-
-
-def part_kernel(sizes, t_max=2.0):
+    dev = jax.devices()[0]
+    n_steps = int(round(t_max / AUTO_STEP.h_max))
     out = {}
     for b in sizes:
-        X, run, n_steps = _cut_sweet_kernel(b, t_max)
+        X = jax.device_put(np.repeat(np.asarray(SWEET_SPOT, np.float32)[None], b, 0), dev)  # runs on dev
+        run = jax.jit(jax.vmap(lambda x: simulate(x, t_max=t_max, formulation="inertial", loop="while").distance))
         t, _ = timed(run, X)
         fusions = run.lower(X).compile().as_text().count(" fusion(")
         out[str(b)] = {"us_per_iteration": t / n_steps * 1e6, "ns_per_lane_step": t / n_steps / b * 1e9,
@@ -250,8 +245,6 @@ def part_kernel(sizes, t_max=2.0):
 
 
 def part_floor(sweet, reps=20):
-    import dataclasses
-
     from discus_jax.integrate import _default_aero
 
     full = _default_aero()

@@ -22,8 +22,7 @@ Why: the work-queue driver executes ~30 % fewer lane-steps than ``chunks`` on th
 GA box (``benchmarks/scaling.py --parts chunks``), and alone on a core it is that
 much faster, but in configuration 3 the gain shrinks to a few per cent
 (``benchmarks/README.md``, work queue). Fifth session, 2-core VM, three runs (3 in the last two): 1 -> 2
-cost ``chunks`` x1.52-1.77 and ``queue`` x1.68-2.45 (a ``perf record`` of 1 and 2, not
-part of this script: ~15 % of the samples in Eigen thread-pool work stealing in 2, none in 1);
+cost ``chunks`` x1.52-1.77 and ``queue`` x1.68-2.45;
 in 3, ``chunks`` took x0.89-0.97 of its time in 1 and ``queue`` x1.41-1.82.
 So the 2-device runtime's overhead falls on the queue's program more than
 on the chunks', and that, not the lane-step count, is what it loses there.

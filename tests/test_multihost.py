@@ -6,6 +6,7 @@ distances must equal a single-process run of the same batch.
 """
 
 import json
+import re
 import os
 import socket
 import subprocess
@@ -19,6 +20,8 @@ import pytest
 from discus_jax.batch import make_batch_simulator
 
 HERE = Path(__file__).resolve().parent
+#: gloo's start-up message without digits and spaces (see test_two_process_sweep_cli).
+_GLOO_MESSAGE = "[Gloo]Rankisconnectedtopeerranks.Expectednumberofconnectedpeerranksis:"
 sys.path.insert(0, str(HERE))
 from multihost_releases import releases  # noqa: E402
 
@@ -84,9 +87,12 @@ def test_two_process_sweep_cli(tmp_path):
 
     def ours(text):
         # gloo's C++ side prints "[Gloo] Rank i is connected to ... peer ranks ..." to stdout at
-        # start-up, one message per local device, and two of them can interleave mid-line.
-        noise = ("[Gloo]", "peer ranks")
-        return [ln for ln in text.splitlines() if ln.strip() and not any(n in ln for n in noise)]
+        # start-up, one message per local device, and two of them can interleave mid-line, so a
+        # line may hold any piece of one (e.g. a bare "3"): a line is gloo's if it names gloo or,
+        # digits and spaces aside, is a piece of its message.
+        def gloo(ln):
+            return "[Gloo]" in ln or "peer ranks" in ln or re.sub(r"[\d\s]", "", ln) in _GLOO_MESSAGE
+        return [ln for ln in text.splitlines() if ln.strip() and not gloo(ln)]
 
     lines = ours(res[0][0])
     assert len(lines) == 1, res[0][0]

@@ -84,7 +84,7 @@ def part_mc(sets, pop, ns):
         X = pool[:pop].astype(np.float32)
         rows = {}
         for n in ns:
-            ev = make_robust_evaluator(n=n)
+            ev = make_robust_evaluator(n=n, backend="xla")
             t, _ = timed(ev, X, jax.random.key(0))
             thr = pop * (1 + n)
             rows[str(n)] = {"trajectories": thr, "seconds": t, "traj_per_s": thr / t}
@@ -100,8 +100,8 @@ def part_floor(sweet, reps=20):
     full = default_aero()
     X = sweet.astype(np.float32)
     sims = {
-        "full": make_batch_simulator(aero=full),
-        "vacuum": make_batch_simulator(aero=dataclasses.replace(full, enabled=False)),
+        "full": make_batch_simulator(aero=full, backend="xla"),
+        "vacuum": make_batch_simulator(aero=dataclasses.replace(full, enabled=False), backend="xla"),
     }
     steps = {}
     for k, sim in sims.items():  # compile, and each model's own useful steps (real flight times)

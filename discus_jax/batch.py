@@ -243,7 +243,7 @@ def make_batch_simulator(
     dtype=jnp.float32,
     devices=None,
     chunk: int = DEFAULT_CHUNK,
-    backend: str = "xla",
+    backend: str = "auto",
 ) -> BatchSimulator:
     """A jitted function ``X: float[B, 14] (Table 1 units) -> Flight`` of ``float[B]`` fields.
 
@@ -256,17 +256,19 @@ def make_batch_simulator(
     the simulator with the same ``X``; the throws are split over all hosts' devices
     and every process gets the whole result (NumPy arrays).
 
-    ``backend``: ``"xla"`` (this module's drivers), ``"native"`` (the C kernel of
+    ``backend``: ``"auto"`` (default: the native kernel on a single-process CPU host
+    where it builds and supports the configuration and no ``devices`` are named, else
+    XLA), ``"xla"`` (this module's drivers: sharded over ``devices``, traceable by
+    ``jax.grad``, the accelerator path) or ``"native"`` (the C kernel of
     :mod:`discus_jax.native`, threads over lane blocks; ``devices``, ``chunk`` and the
-    driver are then not used) or ``"auto"`` (native on a CPU host where it builds and
-    supports the configuration, else XLA). The callable's ``backend`` attribute says which.
+    driver are then not used). The callable's ``backend`` attribute says which.
     """
     _check_chunk(chunk)  # before anything is traced or run
     check_t_max(t_max)
     if aero is None:
         aero = default_aero()
     solver = (DEFAULT_SOLVER if solver is None else solver).check()
-    if _native_backend(backend, aero, solver, dtype):
+    if chosen_backend(backend, aero, solver, dtype, devices) == "native":
         from .native import make_native_simulator
 
         return make_native_simulator(conditions, aero, solver=solver, t_max=t_max, dtype=dtype)
@@ -286,6 +288,17 @@ def make_batch_simulator(
 
 
 # ---------------------------------------------------------------- native backend hook
+
+
+def chosen_backend(backend: str, aero, solver: Solver | None, dtype, devices=None) -> str:
+    """``"xla"`` or ``"native"``: what ``backend`` (``"auto"`` | ``"xla"`` | ``"native"``)
+    runs for this configuration. ``"auto"`` with named ``devices`` is ``"xla"`` (the caller
+    asked for a mesh, which only the XLA path uses); otherwise
+    :func:`discus_jax.native.resolve_backend` decides."""
+    if backend == "auto" and devices is not None:
+        return "xla"
+    solver = DEFAULT_SOLVER if solver is None else solver
+    return "native" if _native_backend(backend, aero, solver, dtype) else "xla"
 
 
 def _native_backend(backend: str, aero, solver: Solver, dtype) -> bool:

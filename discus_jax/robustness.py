@@ -40,7 +40,7 @@ import numpy as np
 from jax.core import Tracer
 
 from . import aero as _aero
-from .batch import DEFAULT_CHUNK, batch_mesh, compiler_options, sharded_simulate
+from .batch import DEFAULT_CHUNK, batch_mesh, chosen_backend, compiler_options, sharded_simulate
 from .objectives import Robustness, robustness_stats
 from .throw import DEFAULT_T_MAX, default_aero
 from .variables import MC_HALF_WIDTH, N_VARS, Conditions, InputError
@@ -154,7 +154,9 @@ class RobustEvaluator:
 
     Attributes:
         fn: the call itself (jitted, with the mesh's compile options).
-        n_devices: devices of the mesh the trajectories are split over.
+        n_devices: devices of the mesh the trajectories are split over (1 on the native
+            kernel, which splits them over threads).
+        backend: ``"xla"`` or ``"native"``, what the call runs.
         traced: the same computation for a call inside another ``jax.jit`` trace (compile
             options belong to the outermost jit only), or None to use ``fn`` there too.
     """
@@ -162,6 +164,7 @@ class RobustEvaluator:
     fn: Callable[[Any, Any], Robustness]
     n_devices: int
     traced: Callable[[Any, Any], Robustness] | None = None
+    backend: str = "xla"
 
     def __call__(self, x, key) -> Robustness:
         if self.traced is not None and any(isinstance(a, Tracer) for a in (x, key)):
@@ -182,14 +185,17 @@ def make_robust_evaluator(
     devices=None,
     chunk: int = DEFAULT_CHUNK,
     dtype=jnp.float32,
-    backend: str = "xla",
+    backend: str = "auto",
 ) -> RobustEvaluator:
     """A jitted ``(X: float[pop, 14], key) -> Robustness`` (a :class:`RobustEvaluator`, attribute ``n_devices``).
 
     The population and its ``pop × n`` perturbed designs go through one jitted
-    call: ``pop × (1 + n)`` trajectories, sharded over the devices' mesh (``backend``
-    ``"xla"``) or through the native CPU kernel (``"native"``, or ``"auto"`` where it
-    builds and supports the model; :func:`discus_jax.native.resolve_backend`).
+    call: ``pop × (1 + n)`` trajectories, through the native CPU kernel (``backend``
+    ``"native"``, or the default ``"auto"`` on a single-process CPU host where it builds
+    and supports the model and no ``devices`` are named;
+    :func:`discus_jax.native.resolve_backend`) or sharded over the devices' mesh
+    (``"xla"``: the accelerator and multi-host path, and the one ``jax.grad`` can
+    differentiate; the native kernel is a callback without derivatives).
 
     Multi-host (after ``jax.distributed.initialize``): every process calls it with
     the same ``X`` and key; the trajectories are split over all hosts' devices and
@@ -199,6 +205,7 @@ def make_robust_evaluator(
     smp = check_sampler(sampler, n)
     if aero is None:
         aero = default_aero()
+    backend = chosen_backend(backend, aero, solver, dtype, devices)
     mesh = batch_mesh(devices)
     base = sobol_base(n, sobol_seed) if smp.needs_base else None
     half = jnp.asarray(MC_HALF_WIDTH, dtype)
@@ -220,8 +227,9 @@ def make_robust_evaluator(
     if jax.process_count() == 1:
         return RobustEvaluator(
             jax.jit(evaluate_fn, compiler_options=compiler_options(mesh)),
-            n_devices=mesh.devices.size,
+            n_devices=1 if backend == "native" else mesh.devices.size,
             traced=jax.jit(evaluate_fn),
+            backend=backend,
         )
 
     from jax.sharding import NamedSharding, PartitionSpec

@@ -22,10 +22,12 @@ fouls, so the knee can foul often. Reported for the coach's release (all 14 pert
 errors):
 
 - expected legal distance E[FD_i · 1{in sector}] (a foul scores 0 m), F2 (eq 18), foul fraction;
-- metres per degree of release error: central differences of the nominal distance at ±1 deg of
-  each angle (gamma, pitch, roll, yaw, chi; ±0.1 rev/s for the spins), the slope
-  (d(+1) - d(-1)) / 2 and the loss for a 1 deg error, d0 - (d(+1) + d(-1)) / 2 (positive: the
-  release is near a maximum in that angle, both errors cost).
+- metres per degree of release error, from ``discus_jax.sensitivity`` (float64): the gradient of
+  distance per angle (m/deg; m/(rev/s) for the spins; reverse mode through the flight), the
+  metres lost for an error of one MC half-width in that variable alone (-5 / +5 deg, -0.1 / +0.1
+  rev/s; simulated, not linearized: both positive means the release sits near a maximum in that
+  angle), and each variable's first-order share of the variance of distance under the full
+  perturbation, with the first-order SD beside the sampled one as the check.
 
 The seed has none of this: it optimizes equipment and skill together at 26 m/s only.
 
@@ -168,29 +170,43 @@ def expected_legal(speed, X, n, key):
     return np.where(ok, np.asarray(fl.distance, float), 0.0).reshape(len(X), n).mean(axis=1)
 
 
-def sensitivities(evaluate, x, pop, key):
-    """Central differences of the nominal distance: ±1 deg per angle, ±0.1 rev/s per spin."""
-    names = ANGLES + SPINS
-    steps = [1.0] * len(ANGLES) + [0.1] * len(SPINS)
-    rows = [x]
-    for nm, h in zip(names, steps):
-        for s in (+1, -1):
-            xi = x.copy()
-            xi[index(nm)] += s * h
-            rows.append(xi)
-    d, _, ins = nominal(evaluate, np.array(rows), pop, key)
+def sensitivities(speed, x, key, n: int, m: int):
+    """``discus_jax.sensitivity`` of the release ``x[14]`` at ``speed``, for the 8 skill variables.
+
+    Per variable: the gradient of distance (m per deg, m per rev/s; reverse mode through the
+    flight at the throw's own step), the simulated loss for an error of one MC half-width alone
+    (±5 deg, ±0.1 rev/s), that loss per unit of error, and the first-order share of the variance
+    of distance under the full 14-variable perturbation; also the first-order and sampled SD."""
+    from discus_jax import sensitivity as S
+    from discus_jax.batch import make_batch_simulator
+    from discus_jax.variables import VARIABLES, Conditions
+
+    cond = Conditions(speed=float(speed))
+    sim = make_batch_simulator(cond, dtype=jnp.float64, backend="auto")
+    s = S.sensitivity(np.asarray(x, float), sim, cond, key=key, n=n, m=m)
+    share = s.share_linear
     out = {}
-    for k, (nm, h) in enumerate(zip(names, steps)):
-        dp, dm = d[1 + 2 * k], d[2 + 2 * k]
+    for nm in ANGLES + SPINS:
+        i = index(nm)
+        h = float(MC_HALF_WIDTH[i])
         out[nm] = {
-            "step": h,
-            "unit": "deg" if nm in ANGLES else "rev/s",
-            "slope_m_per_step": float((dp - dm) / 2.0),
-            "loss_plus_m": float(d[0] - dp),
-            "loss_minus_m": float(d[0] - dm),
-            "loss_mean_m": float(d[0] - (dp + dm) / 2.0),
-            "in_sector_plus_minus": [bool(ins[1 + 2 * k]), bool(ins[2 + 2 * k])],
+            "unit": VARIABLES[i].unit,
+            "gradient_m_per_unit": float(s.gradient[i]),
+            "half_width": h,
+            "loss_minus_m": float(s.loss_minus[i]),
+            "loss_plus_m": float(s.loss_plus[i]),
+            "loss_mean_m": float((s.loss_minus[i] + s.loss_plus[i]) / 2.0),
+            "loss_per_unit_m": float(max(s.loss_minus[i], s.loss_plus[i]) / h),
+            "variance_share_first_order": float(share[i]),
         }
+    out["_total"] = {
+        "distance_m": float(s.distance),
+        "sd_first_order_m": float(np.sqrt(np.sum(s.var_linear))),
+        "sd_sampled_m": float(np.sqrt(max(s.var_total, 0.0))),
+        "samples_total": s.samples_total,
+        "samples_alone_per_variable": s.samples_oat,
+        "equipment_share_first_order": float(np.sum(share[8:])),
+    }
     return out
 
 
@@ -204,13 +220,25 @@ def main(argv=None):
     p.add_argument("--n", type=int, default=30, help="MC perturbations per candidate during the search")
     p.add_argument("--n-fresh", type=int, default=2048, help="fresh perturbations for the chosen release")
     p.add_argument("--n-select", type=int, default=500, help="fresh perturbations to pick the release on the front")
+    p.add_argument("--n-sens", type=int, default=2000, help="throws for the sampled variance of the sensitivity")
+    p.add_argument("--n-sens-alone", type=int, default=200, help="throws per variable perturbed alone (sensitivity)")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--quick", action="store_true", help="one speed (26 m/s), pop 16, 3 generations, n 4, 64 fresh")
+    p.add_argument(
+        "--quick",
+        action="store_true",
+        help="one speed (26 m/s), pop 16, 3 generations, n 4, 64 fresh, small sensitivity",
+    )
     a = p.parse_args(argv)
+    # float64 available for the sensitivity (the search's evaluator stays float32; NSGA-II's own
+    # random draws are then float64)
+    jax.config.update("jax_enable_x64", True)
     if a.quick:
         a.speeds, a.pop, a.generations, a.n, a.n_fresh, a.n_select = [26.0], 16, 3, 4, 64, 32
+        a.n_sens, a.n_sens_alone = 64, 8
     if a.pop < 4 or a.pop % 2 or a.generations < 1 or a.n < 2 or a.n_fresh < 2 or a.n_select < 2:
         p.error("--pop even >= 4, --generations >= 1, --n >= 2, --n-fresh >= 2 and --n-select >= 2 needed")
+    if a.n_sens < 2 or a.n_sens_alone < 2:
+        p.error("--n-sens >= 2 and --n-sens-alone >= 2 needed")
     if any(not s > 0 for s in a.speeds):
         p.error(f"--speeds = {a.speeds}: valid range is (0, inf) m/s")
     t0 = time.perf_counter()
@@ -230,7 +258,7 @@ def main(argv=None):
         x = embed(X8[k : k + 1])[0]
         fr = fresh(evaluate, x, a.n_fresh, a.pop, k_fresh)
         knee = fresh(evaluate, embed(X8[k_knee : k_knee + 1])[0], a.n_fresh, a.pop, k_knee_fresh)
-        sens = sensitivities(evaluate, x, a.pop, k_fd)
+        sens = sensitivities(speed, x, k_fd, a.n_sens, a.n_sens_alone)
         d_t2, _, ins_t2 = nominal(evaluate, table2_skill[None], a.pop, k_fd)
         rows.append(
             {
@@ -276,8 +304,9 @@ def main(argv=None):
 
 def _write_csv(path, rows):
     cols = ["speed_m_s", *SKILL, "distance_m", "expected_legal_m", "expected_legal_se_m", "f2_m", "f2_se_m"]
-    cols += ["foul_fraction", *(f"loss_per_1deg_{nm}_m" for nm in ANGLES), *(f"slope_{nm}_m_per_deg" for nm in ANGLES)]
-    cols += [f"loss_per_0.1rev_{nm}_m" for nm in SPINS]
+    cols += ["foul_fraction", *(f"gradient_{nm}_m_per_deg" for nm in ANGLES), *(f"loss_5deg_{nm}_m" for nm in ANGLES)]
+    cols += [f"gradient_{nm}_m_per_rev_s" for nm in SPINS] + [f"loss_0.1rev_s_{nm}_m" for nm in SPINS]
+    cols += [f"share_{nm}" for nm in ANGLES + SPINS] + ["sd_first_order_m", "sd_sampled_m"]
     with open(path, "w", newline="") as f:
         w = csv.writer(f)
         w.writerow(cols)
@@ -285,8 +314,12 @@ def _write_csv(path, rows):
             fr, s = r["fresh"], r["sensitivity"]
             vals = [r["speed_m_s"], *(r["release"][nm] for nm in SKILL)]
             vals += [fr[k] for k in ("distance_m", "expected_legal_m", "expected_legal_se_m", "f2_m", "f2_se_m")]
-            vals += [fr["foul_fraction"], *(s[nm]["loss_mean_m"] for nm in ANGLES)]
-            vals += [s[nm]["slope_m_per_step"] for nm in ANGLES] + [s[nm]["loss_mean_m"] for nm in SPINS]
+            vals += [fr["foul_fraction"], *(s[nm]["gradient_m_per_unit"] for nm in ANGLES)]
+            vals += [max(s[nm]["loss_minus_m"], s[nm]["loss_plus_m"]) for nm in ANGLES]
+            vals += [s[nm]["gradient_m_per_unit"] for nm in SPINS]
+            vals += [max(s[nm]["loss_minus_m"], s[nm]["loss_plus_m"]) for nm in SPINS]
+            vals += [s[nm]["variance_share_first_order"] for nm in ANGLES + SPINS]
+            vals += [s["_total"]["sd_first_order_m"], s["_total"]["sd_sampled_m"]]
             w.writerow([f"{float(v):.6g}" for v in vals])
 
 
@@ -305,12 +338,20 @@ def _print(rows, summary):
             f"{fr['expected_legal_m']:5.1f}±{fr['expected_legal_se_m']:.2f} {fr['f2_m']:5.2f}±{fr['f2_se_m']:.2f} "
             f"{fr['foul_fraction']:6.1%}"
         )
-    print("  metres lost for a 1 deg error (mean of +1 and -1; slope m/deg in brackets)")
-    print("  speed " + "".join(f"{nm:>16}" for nm in ANGLES))
+    print(
+        "  discus_jax.sensitivity: gradient [m/deg] and metres lost for a -5 / +5 deg error alone (simulated);"
+        " share of the variance (first order)"
+    )
+    print("  speed " + "".join(f"{nm:>26}" for nm in ANGLES) + "   SD 1st/sampled")
     for r in rows:
         s = r["sensitivity"]
-        cells = "".join(f"{s[nm]['loss_mean_m']:8.2f} ({s[nm]['slope_m_per_step']:+5.2f})" for nm in ANGLES)
-        print(f"  {r['speed_m_s']:5.1f} {cells}")
+        cells = "".join(
+            f"{s[nm]['gradient_m_per_unit']:+6.3f} {s[nm]['loss_minus_m']:5.2f}/{s[nm]['loss_plus_m']:5.2f}"
+            f" {100 * s[nm]['variance_share_first_order']:3.0f}%"
+            for nm in ANGLES
+        )
+        t = s["_total"]
+        print(f"  {r['speed_m_s']:5.1f} {cells}   {t['sd_first_order_m']:.2f}/{t['sd_sampled_m']:.2f} m")
     print("  the knee sweet spot of the same front (fresh): distance, expected legal, F2, fouls")
     for r in rows:
         kf = r["knee_sweet_spot"]["fresh"]
@@ -364,13 +405,13 @@ def _plot(path, rows, scale):
     for j, r in enumerate(rows):
         ax.bar(
             xs + j * width,
-            [r["sensitivity"][nm]["loss_mean_m"] for nm in ANGLES],
+            [max(r["sensitivity"][nm]["loss_minus_m"], r["sensitivity"][nm]["loss_plus_m"]) for nm in ANGLES],
             width,
             label=f"{r['speed_m_s']:g} m/s",
         )
     ax.set_xticks(xs + width * (len(rows) - 1) / 2, ANGLES)
-    ax.set_ylabel("metres lost for a 1 deg error")
-    ax.set_title("cost of a 1 deg release error")
+    ax.set_ylabel("metres lost, worse of -5 / +5 deg")
+    ax.set_title("cost of a 5 deg release error (discus_jax.sensitivity)")
     ax.legend(fontsize=8)
     for a_ in axes:
         a_.grid(alpha=0.3)

@@ -21,7 +21,7 @@ def test_two_cpu_devices_available():
 def test_sharded_equals_single_device_and_loop(solver):
     X = random_designs(37, seed=3)  # not a multiple of the device count or the chunk
     one = make_batch_simulator(solver=solver, devices=jax.devices()[:1], chunk=8, dtype=jnp.float64)
-    two = make_batch_simulator(solver=solver, chunk=8, dtype=jnp.float64)
+    two = make_batch_simulator(solver=solver, chunk=8, dtype=jnp.float64, backend="xla")
     assert two.n_devices == 2
     a, b = one(X), two(X)
     for f in ("distance", "x", "y", "flight_time", "g1", "max_height", "release_aoa_deg"):
@@ -60,7 +60,7 @@ def test_one_default_solver():
 
 
 def test_sharded_output_is_sharded():
-    sim = make_batch_simulator(chunk=4)
+    sim = make_batch_simulator(chunk=4, backend="xla")
     fl = sim(random_designs(8, seed=0))
     assert len(fl.distance.sharding.device_set) == 2
 

@@ -163,11 +163,20 @@ def test_coach_quick(tmp_path):
     assert r["front_size"] >= 1 and 0.0 <= r["selection_expected_legal_m"] < 100.0
     kf = r["knee_sweet_spot"]["fresh"]
     assert 0.0 <= kf["expected_legal_m"] <= kf["mean_distance_m"] + 1e-6 and 0.0 <= kf["foul_fraction"] <= 1.0
-    assert set(r["sensitivity"]) == {"gamma", "pitch", "roll", "yaw", "chi", "p", "q", "r"}
-    for v in r["sensitivity"].values():
-        assert np.isfinite([v["slope_m_per_step"], v["loss_plus_m"], v["loss_minus_m"]]).all()
-        assert v["loss_mean_m"] == pytest.approx((v["loss_plus_m"] + v["loss_minus_m"]) / 2, abs=1e-6)
-    assert any(abs(v["slope_m_per_step"]) > 1e-3 for v in r["sensitivity"].values())  # the release matters
+    sens = dict(r["sensitivity"])
+    total = sens.pop("_total")
+    assert set(sens) == {"gamma", "pitch", "roll", "yaw", "chi", "p", "q", "r"}
+    for nm, v in sens.items():  # from discus_jax.sensitivity: gradient, simulated ± half-width losses, shares
+        assert np.isfinite([v["gradient_m_per_unit"], v["loss_plus_m"], v["loss_minus_m"]]).all()
+        assert v["half_width"] == (5.0 if nm in ("gamma", "pitch", "roll", "yaw", "chi") else 0.1)
+        assert v["loss_per_unit_m"] == pytest.approx(max(v["loss_plus_m"], v["loss_minus_m"]) / v["half_width"])
+        assert 0.0 <= v["variance_share_first_order"] <= 1.0
+    assert any(abs(v["gradient_m_per_unit"]) > 1e-3 for v in sens.values())  # the release matters
+    assert total["distance_m"] == pytest.approx(fr["distance_m"], abs=0.05)  # float64 vs the float32 search
+    assert sum(v["variance_share_first_order"] for v in sens.values()) + total["equipment_share_first_order"] == (
+        pytest.approx(1.0)
+    )
+    assert total["sd_first_order_m"] > 0 and total["sd_sampled_m"] > 0
     with open(out / "coach.csv") as f:
         assert len(list(csv.DictReader(f))) == 1
 

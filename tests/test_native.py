@@ -17,7 +17,10 @@ Skipped only where this machine has no C compiler.
 
 import dataclasses
 import functools
+import os
 import shutil
+import subprocess
+import sys
 import warnings
 
 import aero_tables as T
@@ -232,6 +235,13 @@ def test_composes_with_jit_and_vmap():
 def test_auto_backend_and_bad_values():
     assert native.native_available()
     assert make_batch_simulator(backend="auto").backend == "native"  # CPU here
+    # the library default is "auto"; naming devices asks for the XLA mesh
+    assert make_batch_simulator().backend == "native"
+    assert make_batch_simulator(devices=jax.devices()[:1]).backend == "xla"
+    ev = robustness.make_robust_evaluator(n=4)
+    assert ev.backend == "native" and ev.n_devices == 1  # one call, threads inside
+    ev = robustness.make_robust_evaluator(n=4, devices=jax.devices())
+    assert ev.backend == "xla" and ev.n_devices == 2
     assert make_batch_simulator(backend="auto", solver=BodyRK4()).backend == "xla"
     assert make_batch_simulator(backend="auto", aero=aero.default_model(hysteresis=True)).backend == "native"
     assert make_batch_simulator(backend="auto", aero=aero.default_model(method="seo2014")).backend == "xla"
@@ -271,10 +281,34 @@ def test_robust_evaluator_on_the_native_backend(monkeypatch):
     that selects the native backend: the wiring the merge gives robustness.py."""
     X = mc_neighbourhoods(4, 33)
     key = jax.random.key(0)
-    want = robustness.make_robust_evaluator(n=8, dtype=jnp.float32)(X, key)
+    want = robustness.make_robust_evaluator(n=8, dtype=jnp.float32, backend="xla")(X, key)
     monkeypatch.setattr(robustness, "sharded_simulate", functools.partial(batch.sharded_simulate, backend="native"))
-    got = robustness.make_robust_evaluator(n=8, dtype=jnp.float32)(X, key)
+    got = robustness.make_robust_evaluator(n=8, dtype=jnp.float32, backend="xla")(X, key)
     np.testing.assert_allclose(np.asarray(got.distance), np.asarray(want.distance), atol=1e-3)
     np.testing.assert_allclose(np.asarray(got.f2), np.asarray(want.f2), atol=2e-3)
     np.testing.assert_allclose(np.asarray(got.mean_distance), np.asarray(want.mean_distance), atol=1e-3)
     np.testing.assert_array_equal(np.asarray(got.landed), np.asarray(want.landed))
+
+
+def test_float64_under_a_thread_local_x64_context():
+    """JAX converts callback operands on its worker threads, where a thread-local
+    ``jax.enable_x64`` does not hold: the kernel's floats travel as bits, so a float64 run
+    inside the context is a float64 run (before, it got float32 operands and failed). In a
+    fresh process with x64 never enabled globally, as a script has it."""
+    code = (
+        "import jax, jax.numpy as jnp, numpy as np\n"
+        "from discus_jax.batch import make_batch_simulator\n"
+        "from discus_jax.variables import SWEET_SPOT\n"
+        "X = np.tile(SWEET_SPOT, (2800, 1))\n"  # large enough to run on a worker thread
+        "make_batch_simulator(backend='native')(X[:3])\n"
+        "with jax.enable_x64(True):\n"
+        "    d = make_batch_simulator(dtype=jnp.float64, backend='native')(X).distance\n"
+        "print(d.dtype, repr(float(d[0])), repr(float(d[-1])))\n"
+    )
+    env = {k: v for k, v in os.environ.items() if k not in ("JAX_ENABLE_X64", "XLA_FLAGS")}
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=300)
+    assert r.returncode == 0, r.stderr[-2000:]
+    dtype, first, last = r.stdout.split()
+    want = float(make_batch_simulator(dtype=jnp.float64, backend="native")(SWEET_SPOT[None]).distance[0])
+    assert dtype == "float64"
+    assert float(first) == pytest.approx(want, abs=1e-9) and float(last) == pytest.approx(want, abs=1e-9)

@@ -787,7 +787,7 @@ def test_unresolvable_throws_are_never_landed():
         assert bool(fl.resolved) and bool(fl.landed) and float(fl.distance) > 70
     # the batch path flags and counts them alike; the GA box is always resolved
     X = np.concatenate([np.stack([V.design(r=1e6), V.design(p=1e4)]), random_ga(30)])
-    b = make_batch_simulator(chunk=8)(X)
+    b = make_batch_simulator(chunk=8, backend="xla")(X)
     resolved, landed = np.asarray(b.resolved), np.asarray(b.landed)
     assert int(np.sum(~resolved)) == 2 and not np.any(resolved[:2]) and np.all(resolved[2:])
     assert not np.any(landed[:2]) and np.all(np.isnan(np.asarray(b.distance)[:2])) and np.all(landed[2:])

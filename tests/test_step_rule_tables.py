@@ -82,7 +82,7 @@ def test_default_step_within_1cm_on_other_tables(name, tmp_path):
     x = T.releases(N, SEED)
     ref = _reference(name, model, (p_rise, p_fall), x)
     assert np.all(np.isfinite(ref)), "every release lands in the reference"
-    fl = make_batch_simulator(aero=model, chunk=64)(x)
+    fl = make_batch_simulator(aero=model, chunk=64, backend="xla")(x)
     d = np.asarray(fl.distance, np.float64)
     assert np.all(np.asarray(fl.landed))
     err = np.abs(d - ref)

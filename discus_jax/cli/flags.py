@@ -466,7 +466,7 @@ def add_backend_flag(p: argparse.ArgumentParser):
     )
 
 
-def batch_simulator(integ: Integrator, conditions: V.Conditions, model, backend: str = "xla"):
+def batch_simulator(integ: Integrator, conditions: V.Conditions, model, backend: str = "auto"):
     """The float64 batch simulator ``X float[B, 14] -> Flight`` of :func:`integrator_from_args`'s settings."""
     import jax.numpy as jnp
 

@@ -50,7 +50,13 @@ def register(sub):
     )
     p.add_argument("--float64", action="store_true", help="double precision (default float32)")
     p.add_argument("--chunk", type=F.whole, default=256, help="throws per vmapped chunk on a device")
-    p.add_argument("--devices", type=F.whole, default=None, metavar="N", help="use the first N devices (default all)")
+    p.add_argument(
+        "--devices",
+        type=F.whole,
+        default=None,
+        metavar="N",
+        help="use the first N devices on the XLA path (default: the backend's choice)",
+    )
     F.add_distributed_flags(p)
     F.add_design_flags(p)
     F.add_condition_flags(p)

@@ -193,15 +193,30 @@ def _throw_arrays(xi, conditions: Conditions, aero: _aero.AeroModel, solver: Ine
     return y0.astype(dtype), prm, max_steps, curves, cost.astype(dtype), alpha0, resolved
 
 
-def _host_run(y0, prm, maxs, curves, cost, grid, *, flags, threads):
+def _to_bits(a):
+    """Floats as their ``uint32`` bit patterns (float64: a trailing axis of 2) for the callback:
+    JAX converts callback operands and results on its own worker threads, where a
+    thread-local ``jax.enable_x64`` does not hold, and would cut float64 to float32."""
+    return jax.lax.bitcast_convert_type(a, jnp.uint32)
+
+
+def _from_bits(a, dtype):
+    """Inverse of :func:`_to_bits` on the host: ``uint32`` bits -> ``dtype`` (NumPy)."""
+    v = np.ascontiguousarray(a).view(dtype)
+    return v[..., 0] if np.dtype(dtype).itemsize == 8 else v
+
+
+def _host_run(y0, prm, maxs, curves, cost, grid, *, flags, threads, dtype):
     """The pure_callback body: NumPy in, NumPy out; any leading (vmapped) axes flattened.
+    Floats travel as bits (:func:`_to_bits`); the result's floats go back as bits too.
 
     The throws are handed to the lanes costliest first (``cost``), so that the last ones
     taken, which set how long the last lanes run alone, are short."""
-    y0, prm, maxs, curves, cost, grid = (np.asarray(a) for a in (y0, prm, maxs, curves, cost, grid))
+    dtype = np.dtype(dtype)
+    y0, prm, curves, cost, grid = (_from_bits(a, dtype) for a in (y0, prm, curves, cost, grid))
+    maxs = np.asarray(maxs)
     lead = maxs.shape
     n = int(np.prod(lead, dtype=np.int64))
-    dtype = y0.dtype
     lib, _ = build.load(_precision(dtype))
     suffix = "_f64" if dtype == np.float64 else "_f32"
     order = np.argsort(-cost.reshape(n), kind="stable")
@@ -241,7 +256,8 @@ def _host_run(y0, prm, maxs, curves, cost, grid, *, flags, threads):
             raise RuntimeError(f"discus_jax native kernel failed (status {rc})")
     back = np.empty_like(order)
     back[order] = np.arange(n)
-    return out[back].reshape(*lead, 5), steps[back].reshape(lead)
+    bits = np.ascontiguousarray(out[back]).view(np.uint32)
+    return bits.reshape(*lead, 5, *(() if dtype.itemsize == 4 else (2,))), steps[back].reshape(lead)
 
 
 @overload
@@ -316,9 +332,14 @@ def native_flight(
         *(float(w) for w in conditions.wind),
     )
     b = x.shape[0]
-    shapes = (jax.ShapeDtypeStruct((b, 5), dtype), jax.ShapeDtypeStruct((b,), jnp.int32))
-    run = functools.partial(_host_run, flags=flags, threads=int(threads or default_threads()))
-    out, steps = jax.pure_callback(run, shapes, y0, prm, maxs, curves, cost, grid, vmap_method="broadcast_all")
+    pair = () if np.dtype(dtype).itemsize == 4 else (2,)
+    shapes = (jax.ShapeDtypeStruct((b, 5, *pair), jnp.uint32), jax.ShapeDtypeStruct((b,), jnp.int32))
+    run = functools.partial(_host_run, flags=flags, threads=int(threads or default_threads()), dtype=np.dtype(dtype))
+    floats = [_to_bits(a) for a in (y0, prm, curves, cost, grid)]
+    out_bits, steps = jax.pure_callback(
+        run, shapes, floats[0], floats[1], maxs, floats[2], floats[3], floats[4], vmap_method="broadcast_all"
+    )
+    out = jax.lax.bitcast_convert_type(out_bits, dtype)
     landed = out[:, 0] > 0.5
     ok = resolved & jnp.isfinite(out[:, 4])
     fl = landing_outputs(conditions, landed, out[:, 1], out[:, 2], out[:, 3], out[:, 4], alpha0, None, ok)

@@ -126,7 +126,7 @@ def main(argv=None) -> int:
                 save()
                 return 0
             per_dev = -(-n // n_dev)
-            sim = make_batch_simulator(solver=solver, chunk=max(1, -(-per_dev // k)))
+            sim = make_batch_simulator(solver=solver, chunk=max(1, -(-per_dev // k)), backend="xla")
             for sname in ("sweet", "ga"):
                 tag = f"  {name:<15} {k:2d} {n:9d} {sname:>6}"
                 if sname in rate and n / rate[sname] > a.budget_s:

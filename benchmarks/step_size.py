@@ -73,7 +73,7 @@ def main():
         print(f"-- {sname}: reference on {args.n_ref} releases in {time.perf_counter() - t:.1f} s")
         for form, steps in STEPS.items():
             for dt in steps:
-                sim = make_batch_simulator(solver=solver_of(form, dt), dtype=jnp.float32)
+                sim = make_batch_simulator(solver=solver_of(form, dt), dtype=jnp.float32, backend="xla")
                 d = np.asarray(sim(X[: args.n_ref]).distance, dtype=float)
                 err = np.abs(d - ref)
                 jax.block_until_ready(sim(X[: args.batch]).distance)  # compile for the batch shape

@@ -237,6 +237,30 @@ def test_algorithms_quick(tmp_path):
     assert len(fr) == sum(int(r["front_size"]) for r in rows)
 
 
+def test_paper_seeds_quick(tmp_path):
+    out = tmp_path / "paper_seeds"
+    stdout = _run("paper_seeds.py", out, "--algorithms", "nsga2")  # ARGA takes the same path
+    assert "fresh HV median" in stdout
+    _png_ok(out / "paper_seeds.png")
+    s = json.loads((out / "summary.json").read_text())
+    assert s["scale"]["pop"] == 16 and s["hv_ref"] == [0.0, 5.0]
+    with open(out / "paper_seeds.csv") as f:
+        rows = list(csv.DictReader(f))
+    assert [(r["algorithm"], int(r["seed"])) for r in rows] == [("nsga2", 0), ("nsga2", 1)]
+    for r in rows:
+        hv, hv_s = float(r["hv_fresh"]), float(r["hv_search"])
+        assert 0.0 < hv < 5.0 * 120.0 and 0.0 < hv_s < 5.0 * 120.0
+        assert float(r["most_robust_m"]) <= float(r["sweet_m"]) <= float(r["longest_m"])
+        assert 0.0 <= float(r["sweet_fouls"]) <= 1.0 and float(r["search_wall_s"]) > 0
+        assert (out / "runs" / f"nsga2_s{r['seed']}" / "pareto.csv").exists()
+    st = s["per_algorithm"]["nsga2"]
+    assert st["seeds"] == 2 and st["hv_fresh_range"][0] <= st["hv_fresh_median"] <= st["hv_fresh_range"][1]
+    # a second call reads the finished runs instead of running them again
+    again = _run("paper_seeds.py", out, "--algorithms", "nsga2")
+    assert "running" not in again
+    assert json.loads((out / "summary.json").read_text())["runs"] == s["runs"]
+
+
 def _in_ga_box(design: dict):
     from discus_jax.variables import GA_HIGH, GA_LOW, NAMES
 

@@ -1,0 +1,208 @@
+"""Fig. 8 at the seed's scale, several seeds: NSGA-II and ARGA, pop 500 x 700 generations x n = 50.
+
+Each (algorithm, seed) is one run of ``discus-jax optimize --preset paper --algorithm ALG --seed S``
+(the library's :func:`~discus_jax.optimize.runner.run_optimization`: survivors resampled every
+generation, the final front re-estimated on n = 1000 fresh perturbations per member, keys
+independent of the search's) in the folder ``RUNS/ALG_sS``. A folder that already holds a finished
+run (``pareto.csv``) is read, one with a checkpoint is resumed, a missing one is run. Seed 0 of each
+algorithm is, by default, the stored full-scale run of ``results/paper_study`` (NSGA-II) and
+``results/paper_study_arga`` (ARGA).
+
+Per run, from its ``pareto.csv`` and ``sweet_spot.json``: the front's hypervolume with F1 = -(nominal
+distance) and the fresh F2 (reference point :data:`discus_jax.objectives.HV_REF` = (0 m, 5 m), by
+:func:`discus_jax.optimize.pareto.hypervolume_2d`) beside the hypervolume with the F2 the search
+selected with (biased high by that selection), the longest and the most robust member, and the
+sweet spot (the knee rule) with its fresh F2 and foul fraction. Per algorithm: the median and the
+range of the fresh hypervolume over the seeds.
+
+Usage::
+
+    python experiments/paper_seeds.py [--seeds 0 1 2] [--algorithms nsga2 arga] [--runs DIR]
+                                      [--no-stored] [--quick] [--out DIR]
+
+writes ``paper_seeds.csv``, ``summary.json`` and ``paper_seeds.png`` (every run's fresh front) into
+``experiments/results/paper_seeds/``. A full run takes about 6 (NSGA-II) to 12 (ARGA) minutes on
+the 2-core VM; ``--quick`` runs pop 16 x 3 generations x n = 4 (fresh n = 16) for two seeds.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+from dataclasses import replace
+from pathlib import Path
+
+from discus_jax.batch import use_cpu_devices
+
+N_DEVICES = use_cpu_devices()  # one XLA CPU device per core, before JAX starts
+
+import numpy as np  # noqa: E402
+from front_compare import hypervolume, read_front  # noqa: E402
+
+from discus_jax.optimize.config import PRESETS, OptimizeConfig  # noqa: E402
+from discus_jax.optimize.runner import run_optimization  # noqa: E402
+
+HERE = Path(__file__).resolve().parent
+STORED = {"nsga2": HERE / "results" / "paper_study", "arga": HERE / "results" / "paper_study_arga"}
+LABEL = {"nsga2": "NSGA-II", "arga": "ARGA"}
+COLOR = {"nsga2": "C0", "arga": "C3"}
+QUICK = dict(pop=16, generations=3, mc_samples=4, final_samples=16)
+COLUMNS = (
+    "algorithm",
+    "seed",
+    "members",
+    "hv_fresh",
+    "hv_search",
+    "longest_m",
+    "longest_f2_m",
+    "longest_fouls",
+    "most_robust_m",
+    "most_robust_f2_m",
+    "sweet_m",
+    "sweet_f2_m",
+    "sweet_f2_se_m",
+    "sweet_fouls",
+    "search_wall_s",
+)
+
+
+def config(algorithm: str, seed: int, quick: bool) -> OptimizeConfig:
+    """The seed's settings (``--preset paper``) or the quick ones, for one algorithm and seed."""
+    scale = QUICK if quick else PRESETS["paper"]
+    return replace(OptimizeConfig(), algorithm=algorithm, seed=int(seed), **scale)
+
+
+def ensure_run(cfg: OptimizeConfig, folder: Path) -> None:
+    """Run (or resume) ``cfg`` into ``folder`` unless it holds a finished run."""
+    if (folder / "pareto.csv").exists():
+        return
+    resume = (folder / "run.json").exists()
+    folder.parent.mkdir(parents=True, exist_ok=True)
+    print(f"  running {folder} ({'resumed' if resume else 'new'})", flush=True)
+    run_optimization(cfg, folder, resume=resume, progress=None)
+
+
+def search_wall(folder: Path) -> float:
+    """Search wall time of a finished run folder (``history.csv``'s last row, its last column)."""
+    with open(folder / "history.csv") as f:
+        last = list(csv.reader(f))[-1]
+    return float(last[-1])
+
+
+def summarize(algorithm: str, seed: int, folder: Path) -> dict:
+    """One run's row (module docstring) from its ``pareto.csv`` and ``sweet_spot.json``."""
+    fr = read_front(folder)
+    sweet = json.loads((folder / "sweet_spot.json").read_text())
+    d = fr["distance_m"]
+    i, j = int(np.argmax(d)), int(np.argmin(d))
+    return {
+        "algorithm": algorithm,
+        "seed": int(seed),
+        "members": int(len(d)),
+        "hv_fresh": hypervolume(d, fr["f2_m"]),
+        "hv_search": hypervolume(d, fr["f2_search_m"]),
+        "longest_m": float(d[i]),
+        "longest_f2_m": float(fr["f2_m"][i]),
+        "longest_fouls": float(fr["foul_fraction"][i]),
+        "most_robust_m": float(d[j]),
+        "most_robust_f2_m": float(fr["f2_m"][j]),
+        "sweet_m": float(sweet["distance_m"]),
+        "sweet_f2_m": float(sweet["f2_m"]),
+        "sweet_f2_se_m": float(sweet["f2_se_m"]),
+        "sweet_fouls": float(sweet["foul_fraction"]),
+        "search_wall_s": search_wall(folder),
+        "folder": str(folder),
+    }
+
+
+def main(argv=None):
+    p = argparse.ArgumentParser(description=(__doc__ or "").split("\n\n")[0])
+    p.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
+    p.add_argument("--algorithms", nargs="+", default=["nsga2", "arga"], choices=sorted(LABEL))
+    p.add_argument("--runs", type=Path, default=None, help="folder of the run folders ALG_sSEED (default: under --out)")
+    p.add_argument("--no-stored", action="store_true", help="run seed 0 too instead of reading results/paper_study*")
+    p.add_argument("--quick", action="store_true", help="pop 16 x 3 generations x n 4, fresh n 16, seeds 0 1")
+    p.add_argument("--out", type=Path, default=HERE / "results" / "paper_seeds")
+    a = p.parse_args(argv)
+    if a.quick:
+        a.seeds, a.no_stored = [0, 1], True
+    if len(set(a.seeds)) != len(a.seeds) or min(a.seeds) < 0:
+        p.error(f"--seeds = {a.seeds}: give distinct seeds >= 0")
+    runs = a.runs if a.runs is not None else a.out / "runs"
+    rows = []
+    for alg in a.algorithms:
+        for s in a.seeds:
+            stored = s == 0 and not a.no_stored
+            folder = STORED[alg] if stored else runs / f"{alg}_s{s}"
+            if not stored:
+                ensure_run(config(alg, s, a.quick), folder)
+            rows.append(summarize(alg, s, folder))
+            r = rows[-1]
+            print(
+                f"{LABEL[alg]:8s} seed {s}: {r['members']:3d} members, fresh HV {r['hv_fresh']:.2f} "
+                f"(search {r['hv_search']:.2f}), longest {r['longest_m']:.2f} m, most robust "
+                f"{r['most_robust_m']:.2f} m, sweet spot {r['sweet_m']:.2f} m F2 {r['sweet_f2_m']:.3f} m "
+                f"fouls {100 * r['sweet_fouls']:.1f} %",
+                flush=True,
+            )
+    per_alg = {}
+    for alg in a.algorithms:
+        hv = np.array([r["hv_fresh"] for r in rows if r["algorithm"] == alg])
+        per_alg[alg] = {
+            "seeds": len(hv),
+            "hv_fresh_median": float(np.median(hv)),
+            "hv_fresh_range": [hv.min(), hv.max()],
+        }
+        print(
+            f"{LABEL[alg]:8s} fresh HV median {np.median(hv):.2f}, range {hv.min():.2f}-{hv.max():.2f} ({len(hv)} seeds)"
+        )
+    a.out.mkdir(parents=True, exist_ok=True)
+    with open(a.out / "paper_seeds.csv", "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(COLUMNS)
+        for r in rows:
+            w.writerow([r[c] if isinstance(r[c], str) else f"{float(r[c]):.6g}" for c in COLUMNS])
+    scale = QUICK if a.quick else dict(PRESETS["paper"], final_samples=OptimizeConfig().final_samples)
+    summary = {"scale": scale, "hv_ref": [0.0, 5.0], "devices": N_DEVICES, "per_algorithm": per_alg, "runs": rows}
+    (a.out / "summary.json").write_text(json.dumps(summary, indent=2, default=float) + "\n")
+    _plot(a.out / "paper_seeds.png", rows, scale)
+    return summary
+
+
+def _plot(path: Path, rows, scale):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(7, 4.8))
+    styles = ("-", "--", ":", "-.")
+    for r in rows:
+        fr = read_front(Path(r["folder"]))
+        o = np.argsort(fr["distance_m"])
+        ax.plot(
+            fr["distance_m"][o],
+            fr["f2_m"][o],
+            styles[r["seed"] % len(styles)],
+            color=COLOR[r["algorithm"]],
+            marker=".",
+            ms=3,
+            lw=1,
+            label=f"{LABEL[r['algorithm']]} seed {r['seed']}: HV {r['hv_fresh']:.2f}",
+        )
+    ax.set_xlabel("nominal distance [m]")
+    ax.set_ylabel("F2 on fresh samples [m]")
+    ax.set_title(
+        f"Fronts at pop {scale['pop']} x {scale['generations']} gen x n {scale['mc_samples']} (fresh n "
+        f"{scale['final_samples']})"
+    )
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+if __name__ == "__main__":
+    main()

@@ -145,7 +145,7 @@ def sharded_simulate(
     """
     _check_chunk(chunk)
     solver = (DEFAULT_SOLVER if solver is None else solver).check()
-    if _native_backend(backend, aero, solver, x.dtype):
+    if chosen_backend(backend, aero, solver, x.dtype) == "native":
         from .native import sharded_simulate as native_sharded
 
         return native_sharded(x, conditions, aero, solver=solver, t_max=t_max)
@@ -295,17 +295,8 @@ def chosen_backend(backend: str, aero, solver: Solver | None, dtype, devices=Non
     runs for this configuration. ``"auto"`` with named ``devices`` is ``"xla"`` (the caller
     asked for a mesh, which only the XLA path uses); otherwise
     :func:`discus_jax.native.resolve_backend` decides."""
-    if backend == "auto" and devices is not None:
+    if backend == "xla" or (backend == "auto" and devices is not None):
         return "xla"
-    solver = DEFAULT_SOLVER if solver is None else solver
-    return "native" if _native_backend(backend, aero, solver, dtype) else "xla"
-
-
-def _native_backend(backend: str, aero, solver: Solver, dtype) -> bool:
-    """Whether ``backend`` (``"xla"`` | ``"native"`` | ``"auto"``) selects the native kernel
-    for this configuration (:func:`discus_jax.native.resolve_backend`)."""
-    if backend == "xla":
-        return False
     from .native import resolve_backend
 
-    return resolve_backend(backend, aero, solver=solver, dtype=dtype) == "native"
+    return resolve_backend(backend, aero, solver=solver, dtype=dtype)

@@ -16,7 +16,6 @@ Skipped only where this machine has no C compiler.
 """
 
 import dataclasses
-import functools
 import os
 import shutil
 import subprocess
@@ -29,7 +28,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from discus_jax import aero, batch, native, reference, robustness, throw, variables
+from discus_jax import aero, native, reference, robustness, throw, variables
 from discus_jax.batch import make_batch_simulator, sharded_simulate
 from discus_jax.native import build
 from discus_jax.solvers import BodyRK4, InertialLawsonRK4
@@ -276,14 +275,15 @@ def test_no_compiler_falls_back_to_xla_with_one_warning(monkeypatch, tmp_path):
         make_batch_simulator(backend="native")
 
 
-def test_robust_evaluator_on_the_native_backend(monkeypatch):
-    """The robust evaluator (jitted, pop x (1 + n) throws) through a drop-in sharded_simulate
-    that selects the native backend: the wiring the merge gives robustness.py."""
+def test_robust_evaluator_on_the_native_backend():
+    """The robust evaluator (jitted, pop x (1 + n) throws) on the native kernel (its default
+    here) against the same evaluator on XLA: same keys, same perturbations."""
     X = mc_neighbourhoods(4, 33)
     key = jax.random.key(0)
-    want = robustness.make_robust_evaluator(n=8, dtype=jnp.float32, backend="xla")(X, key)
-    monkeypatch.setattr(robustness, "sharded_simulate", functools.partial(batch.sharded_simulate, backend="native"))
-    got = robustness.make_robust_evaluator(n=8, dtype=jnp.float32, backend="xla")(X, key)
+    xla = robustness.make_robust_evaluator(n=8, dtype=jnp.float32, backend="xla")
+    nat = robustness.make_robust_evaluator(n=8, dtype=jnp.float32)
+    assert (xla.backend, nat.backend) == ("xla", "native")
+    want, got = xla(X, key), nat(X, key)
     np.testing.assert_allclose(np.asarray(got.distance), np.asarray(want.distance), atol=1e-3)
     np.testing.assert_allclose(np.asarray(got.f2), np.asarray(want.f2), atol=2e-3)
     np.testing.assert_allclose(np.asarray(got.mean_distance), np.asarray(want.mean_distance), atol=1e-3)

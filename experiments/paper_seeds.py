@@ -12,8 +12,10 @@ Per run, from its ``pareto.csv`` and ``sweet_spot.json``: the front's hypervolum
 distance) and the fresh F2 (reference point :data:`discus_jax.objectives.HV_REF` = (0 m, 5 m), by
 :func:`discus_jax.optimize.pareto.hypervolume_2d`) beside the hypervolume with the F2 the search
 selected with (biased high by that selection), the longest and the most robust member, and the
-sweet spot (the knee rule) with its fresh F2 and foul fraction. Per algorithm: the median and the
-range of the fresh hypervolume over the seeds.
+sweet spot (the knee rule) with its fresh F2 and foul fraction; the search's wall time and
+trajectories per second (``history.csv``) beside the number of front members the default step rule
+flies at its smallest step (non-spinning throws, the costly ones). Per algorithm: the median and
+the range of the fresh hypervolume over the seeds.
 
 Usage::
 
@@ -64,6 +66,8 @@ COLUMNS = (
     "sweet_f2_se_m",
     "sweet_fouls",
     "search_wall_s",
+    "search_traj_per_s",
+    "front_at_step_floor",
 )
 
 
@@ -83,11 +87,29 @@ def ensure_run(cfg: OptimizeConfig, folder: Path) -> None:
     run_optimization(cfg, folder, resume=resume, progress=None)
 
 
-def search_wall(folder: Path) -> float:
-    """Search wall time of a finished run folder (``history.csv``'s last row, its last column)."""
+def search_cost(folder: Path) -> tuple[int, float]:
+    """``(trajectories, wall time [s])`` of a finished run's search (``history.csv``'s last row)."""
     with open(folder / "history.csv") as f:
-        last = list(csv.reader(f))[-1]
-    return float(last[-1])
+        rows = list(csv.DictReader(f))
+    return int(rows[-1]["evaluations"]), float(rows[-1]["wall_time_s"])
+
+
+def at_step_floor(X) -> np.ndarray:
+    """``bool[m]``: designs the default step rule flies at its smallest step (a discus that barely
+    spins), each costing ``h_max / h_min`` times the steps of a throw at the largest step."""
+    import jax
+    import jax.numpy as jnp
+
+    from discus_jax.solvers import InertialLawsonRK4
+    from discus_jax.step_rule import StepRule
+    from discus_jax.throw import default_aero
+    from discus_jax.variables import Conditions, to_si
+
+    aero, cond = default_aero(), Conditions()
+    solver = InertialLawsonRK4()  # the default solver (discus_jax.solvers.DEFAULT_SOLVER)
+    assert isinstance(solver.step, StepRule)
+    h = jax.vmap(lambda x: solver.step_size(to_si(x), cond, aero))(jnp.asarray(X, jnp.float32))
+    return np.asarray(h) <= solver.step.h_min * (1 + 1e-6)
 
 
 def summarize(algorithm: str, seed: int, folder: Path) -> dict:
@@ -96,6 +118,7 @@ def summarize(algorithm: str, seed: int, folder: Path) -> dict:
     sweet = json.loads((folder / "sweet_spot.json").read_text())
     d = fr["distance_m"]
     i, j = int(np.argmax(d)), int(np.argmin(d))
+    traj, wall = search_cost(folder)
     return {
         "algorithm": algorithm,
         "seed": int(seed),
@@ -111,7 +134,9 @@ def summarize(algorithm: str, seed: int, folder: Path) -> dict:
         "sweet_f2_m": float(sweet["f2_m"]),
         "sweet_f2_se_m": float(sweet["f2_se_m"]),
         "sweet_fouls": float(sweet["foul_fraction"]),
-        "search_wall_s": search_wall(folder),
+        "search_wall_s": wall,
+        "search_traj_per_s": traj / wall,
+        "front_at_step_floor": int(at_step_floor(fr["X"]).sum()),
         "folder": str(folder),
     }
 
@@ -143,7 +168,8 @@ def main(argv=None):
                 f"{LABEL[alg]:8s} seed {s}: {r['members']:3d} members, fresh HV {r['hv_fresh']:.2f} "
                 f"(search {r['hv_search']:.2f}), longest {r['longest_m']:.2f} m, most robust "
                 f"{r['most_robust_m']:.2f} m, sweet spot {r['sweet_m']:.2f} m F2 {r['sweet_f2_m']:.3f} m "
-                f"fouls {100 * r['sweet_fouls']:.1f} %",
+                f"fouls {100 * r['sweet_fouls']:.1f} %; search {r['search_wall_s']:.0f} s "
+                f"({r['search_traj_per_s']:,.0f} traj/s), {r['front_at_step_floor']} front members at the step floor",
                 flush=True,
             )
     per_alg = {}

@@ -18,7 +18,8 @@ member of the final front (feasible, non-dominated) with the highest expected le
 estimates, it is then re-evaluated on ``n_fresh`` new perturbations (independent keys) for the
 table. The front's sweet spot by the runner's knee rule (nearest the ideal point after
 normalizing distance and F2) is re-evaluated the same way for comparison: eq 18 does not see
-fouls, so the knee can foul often. Reported for the coach's release (all 14 perturbed, standard
+fouls, so the knee can foul often. So is Table 2's own release (the seed's 26 m/s skill) with
+this discus at each speed, the baseline the coach's release has to beat. Reported for the coach's release (all 14 perturbed, standard
 errors):
 
 - expected legal distance E[FD_i · 1{in sector}] (a foul scores 0 m), F2 (eq 18), foul fraction;
@@ -260,6 +261,7 @@ def main(argv=None):
         knee = fresh(evaluate, embed(X8[k_knee : k_knee + 1])[0], a.n_fresh, a.pop, k_knee_fresh)
         sens = sensitivities(speed, x, k_fd, a.n_sens, a.n_sens_alone)
         d_t2, _, ins_t2 = nominal(evaluate, table2_skill[None], a.pop, k_fd)
+        t2 = fresh(evaluate, table2_skill, a.n_fresh, a.pop, jax.random.fold_in(k_fd, 2))
         rows.append(
             {
                 "speed_m_s": speed,
@@ -276,6 +278,7 @@ def main(argv=None):
                 "sensitivity": sens,
                 "table2_release_distance_m": float(d_t2[0]),
                 "table2_release_in_sector": bool(ins_t2[0]),
+                "table2_release_fresh": t2,
                 "wall_time_s": time.perf_counter() - ts,
             }
         )
@@ -352,13 +355,17 @@ def _print(rows, summary):
         )
         t = s["_total"]
         print(f"  {r['speed_m_s']:5.1f} {cells}   {t['sd_first_order_m']:.2f}/{t['sd_sampled_m']:.2f} m")
-    print("  the knee sweet spot of the same front (fresh): distance, expected legal, F2, fouls")
-    for r in rows:
-        kf = r["knee_sweet_spot"]["fresh"]
-        print(
-            f"  {r['speed_m_s']:5.1f}  {kf['distance_m']:5.1f}  {kf['expected_legal_m']:5.1f}±{kf['expected_legal_se_m']:.2f}"
-            f"  {kf['f2_m']:5.2f}±{kf['f2_se_m']:.2f}  {kf['foul_fraction']:6.1%}"
-        )
+    for title, get in (
+        ("the knee sweet spot of the same front", lambda r: r["knee_sweet_spot"]["fresh"]),
+        ("Table 2's release with this discus", lambda r: r["table2_release_fresh"]),
+    ):
+        print(f"  {title} (fresh): distance, expected legal, F2, fouls")
+        for r in rows:
+            kf = get(r)
+            print(
+                f"  {r['speed_m_s']:5.1f}  {kf['distance_m']:5.1f}  {kf['expected_legal_m']:5.1f}±{kf['expected_legal_se_m']:.2f}"
+                f"  {kf['f2_m']:5.2f}±{kf['f2_se_m']:.2f}  {kf['foul_fraction']:6.1%}"
+            )
     for r in rows:
         if r["speed_m_s"] == SEED["speed_m_s"]:
             print(
@@ -390,6 +397,13 @@ def _plot(path, rows, scale):
     ax.errorbar(sp, el, yerr=se, fmt="o-", ms=4, label="expected legal distance (fresh)")
     ax.plot(sp, [r["fresh"]["distance_m"] for r in rows], "s--", ms=4, label="nominal distance")
     ax.plot(sp, [r["table2_release_distance_m"] for r in rows], "^:", ms=4, label="Table 2's release, nominal")
+    ax.plot(
+        sp,
+        [r["table2_release_fresh"]["expected_legal_m"] for r in rows],
+        "v:",
+        ms=4,
+        label="Table 2's release, expected legal (fresh)",
+    )
     ax2 = ax.twinx()
     ax2.errorbar(
         sp, [r["fresh"]["f2_m"] for r in rows], yerr=[r["fresh"]["f2_se_m"] for r in rows], fmt="x-", color="C3"

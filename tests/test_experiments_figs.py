@@ -159,6 +159,9 @@ def test_coach_quick(tmp_path):
     assert 0.0 < fr["f2_m"] < 30.0 and 0.0 <= fr["foul_fraction"] <= 1.0
     assert 0.0 <= fr["expected_legal_m"] <= fr["mean_distance_m"] + 1e-6
     assert 60.0 < r["table2_release_distance_m"] < 90.0  # Table 2's release with Table 2's discus at 26 m/s
+    t2 = r["table2_release_fresh"]
+    assert t2["distance_m"] == pytest.approx(r["table2_release_distance_m"], abs=1e-6)
+    assert 0.0 <= t2["expected_legal_m"] <= t2["mean_distance_m"] + 1e-6 and 0.0 <= t2["foul_fraction"] <= 1.0
     # the release is the front member of the best expected legal distance, re-estimated on fresh throws
     assert r["front_size"] >= 1 and 0.0 <= r["selection_expected_legal_m"] < 100.0
     kf = r["knee_sweet_spot"]["fresh"]

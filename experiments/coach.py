@@ -13,8 +13,9 @@ perturbations) with ``discus_jax.robustness.make_robust_evaluator`` at each rele
 six equipment values are inserted before evaluation. The evaluator perturbs all 14 variables
 (it has no mask): the thrower's ±5 deg / ±0.1 rev/s and the discus's manufacturing tolerance
 (±0.0001 kg m^2, ±5 g, ±0.1 mm) of Table 1's MC ranges. Per speed the coach's release is the
-member of the final front (feasible, non-dominated) with the highest expected legal distance on
-``--n-select`` fresh perturbations (the same set for every member); being a maximum over noisy
+member of the final front (feasible, non-dominated), or Table 2's own release if it does better,
+with the highest expected legal distance on ``--n-select`` fresh perturbations (the same set for
+every candidate); being a maximum over noisy
 estimates, it is then re-evaluated on ``n_fresh`` new perturbations (independent keys) for the
 table. The front's sweet spot by the runner's knee rule (nearest the ideal point after
 normalizing distance and F2) is re-evaluated the same way for comparison: eq 18 does not see
@@ -63,6 +64,7 @@ SKILL = NAMES[:8]
 EQUIPMENT = SWEET_SPOT[8:].astype(float)  # Table 2's discus
 ANGLES = ("gamma", "pitch", "roll", "yaw", "chi")
 SPINS = ("p", "q", "r")
+SOURCE_NOTE = {"front": "", "table2": "  (Table 2's release: no front member did better)"}
 SEED = {"speed_m_s": 26.0, "distance_m": 78.82, "f2_table2_m": 0.72, "f2_text_m": 0.48}
 
 
@@ -254,9 +256,12 @@ def main(argv=None):
         k_knee = sweet(F, cv)
         front = np.nonzero(np.asarray(pareto.pareto_mask(jnp.asarray(F), jnp.asarray(cv))))[0]
         k_sel, k_fresh, k_knee_fresh = jax.random.split(k_fresh, 3)
-        legal = expected_legal(speed, embed(X8[front]), a.n_select, k_sel)
-        k = int(front[int(np.argmax(legal))])
-        x = embed(X8[k : k + 1])[0]
+        # candidates: the front's members and Table 2's release (the known baseline), same perturbations
+        legal = expected_legal(speed, np.concatenate([embed(X8[front]), table2_skill[None]]), a.n_select, k_sel)
+        best = int(np.argmax(legal))
+        from_front = best < len(front)
+        k = int(front[best]) if from_front else -1
+        x = embed(X8[k : k + 1])[0] if from_front else table2_skill.copy()
         fr = fresh(evaluate, x, a.n_fresh, a.pop, k_fresh)
         knee = fresh(evaluate, embed(X8[k_knee : k_knee + 1])[0], a.n_fresh, a.pop, k_knee_fresh)
         sens = sensitivities(speed, x, k_fd, a.n_sens, a.n_sens_alone)
@@ -266,8 +271,9 @@ def main(argv=None):
             {
                 "speed_m_s": speed,
                 "release": {nm: float(x[index(nm)]) for nm in SKILL},
-                "search_f1_m": float(F[k, 0]),
-                "search_f2_m": float(F[k, 1]),
+                "release_source": "front" if from_front else "table2",
+                "search_f1_m": float(F[k, 0]) if from_front else None,
+                "search_f2_m": float(F[k, 1]) if from_front else None,
                 "front_size": int(len(front)),
                 "selection_expected_legal_m": float(np.max(legal)),
                 "fresh": fr,
@@ -339,7 +345,7 @@ def _print(rows, summary):
             f"  {r['speed_m_s']:5.1f} {x['gamma']:6.1f} {x['pitch']:6.1f} {x['roll']:6.1f} {x['yaw']:6.1f} "
             f"{x['chi']:6.1f} {x['p']:6.2f} {x['q']:6.2f} {x['r']:5.2f} | {fr['distance_m']:5.1f} "
             f"{fr['expected_legal_m']:5.1f}±{fr['expected_legal_se_m']:.2f} {fr['f2_m']:5.2f}±{fr['f2_se_m']:.2f} "
-            f"{fr['foul_fraction']:6.1%}"
+            f"{fr['foul_fraction']:6.1%}{SOURCE_NOTE[r['release_source']]}"
         )
     print(
         "  discus_jax.sensitivity: gradient [m/deg] and metres lost for a -5 / +5 deg error alone (simulated);"

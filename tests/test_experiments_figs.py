@@ -154,8 +154,12 @@ def test_coach_quick(tmp_path):
     x = np.array([r["release"][nm] for nm in NAMES[:8]])
     assert np.all(x >= GA_LOW[:8] - 1e-4) and np.all(x <= GA_HIGH[:8] + 1e-4)
     fr = r["fresh"]
-    # the same design and conditions: the fresh nominal distance is the search's F1
-    assert fr["distance_m"] == pytest.approx(-r["search_f1_m"], abs=1e-3)
+    # the same design and conditions: the fresh nominal distance is the search's F1 (or Table 2's)
+    assert r["release_source"] in ("front", "table2")
+    if r["release_source"] == "front":
+        assert fr["distance_m"] == pytest.approx(-r["search_f1_m"], abs=1e-3)
+    else:
+        assert r["search_f1_m"] is None and fr["distance_m"] == pytest.approx(r["table2_release_distance_m"], abs=1e-6)
     assert 0.0 < fr["f2_m"] < 30.0 and 0.0 <= fr["foul_fraction"] <= 1.0
     assert 0.0 <= fr["expected_legal_m"] <= fr["mean_distance_m"] + 1e-6
     assert 60.0 < r["table2_release_distance_m"] < 90.0  # Table 2's release with Table 2's discus at 26 m/s

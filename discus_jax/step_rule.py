@@ -59,8 +59,14 @@ class StepRule(NamedTuple):
     branches, and CD's even extension at 0°), halves that step ``ceil(log2(σ) / 2)``
     times (the error of the kinks grows as κ h²), and a discus that barely spins, whose
     attitude the moment rather than the spin governs (``τ = sqrt(I_L M) / (I_T |R|) > 1``),
-    has it halved ``ceil(log2 τ)`` more times (it tumbles, and its flight is sensitive to
-    the attitude's history), down to ``h_min``.
+    has it halved ``min(ceil(log2 τ), tumble_halvings)`` more times (it tumbles, and its
+    flight is sensitive to the attitude's history), down to ``h_min``. Two such halvings
+    bring the slowly spinning releases of every test table within 0.15 cm of the reference
+    (none: 4 cm on the soft-stall table), and a third gains at most 0.015 cm there at twice
+    the cost (``tests/test_step_rule_tables.py``), so a non-spinning discus (τ → ∞) from the
+    base step ``h_base`` flies at ``h_base / 4``. Below that a few non-spinning throws no
+    longer converge with the step: they are chaotic at the centimetre level (a 1e-7 relative
+    change of the release moves the landing by ~1 cm; ``docs/accuracy.md``).
     ``kink_ref`` and ``cm_ref`` are the shipped table's own values, so on it σ = 1 and,
     for a spinning discus (τ <= 1), the rule is the one calibrated there (``turn_rad``,
     ``cm_moment``, ``h_base``: ``experiments/step_rule.py``, ``tests/test_reference.py``);
@@ -75,6 +81,7 @@ class StepRule(NamedTuple):
     cm_moment: float = 0.2
     cm_ref: float = SHIPPED_CM_MAX
     kink_ref: float = SHIPPED_KINK
+    tumble_halvings: int = 2
 
 
 AUTO_STEP = StepRule()
@@ -96,9 +103,12 @@ def check_step(step) -> None:
             and step.cm_moment >= 0
             and step.cm_ref > 0
             and step.kink_ref > 0
+            and isinstance(step.tumble_halvings, int)
+            and 0 <= step.tumble_halvings
         ):
             raise ValueError(
-                f"step rule {step}: need 0 < h_min <= h_base <= h_max <= 0.1 s, turn_rad, cm_ref, kink_ref > 0, cm_moment >= 0"
+                f"step rule {step}: need 0 < h_min <= h_base <= h_max <= 0.1 s, turn_rad, cm_ref, kink_ref > 0, "
+                "cm_moment >= 0, tumble_halvings an integer >= 0"
             )
         for lo, hi in ((step.h_min, step.h_base), (step.h_base, step.h_max)):
             r = math.log2(hi / lo)
@@ -214,8 +224,8 @@ def step_for(
     n_half = int(round(math.log2(rule.h_base / rule.h_min)))
     for k in range(n_half):  # halve while log2(σ) / 2 > k
         h = jnp.where(sigma > 4.0**k * (1 + 1e-6), 0.5 * h, h)
-    # a discus that barely spins tumbles: halve while log2(sqrt(I_L M) / (I_T |R|)) > k
-    for k in range(n_half):
+    # a discus that barely spins tumbles: halve while log2(sqrt(I_L M) / (I_T |R|)) > k, at most tumble_halvings times
+    for k in range(min(n_half, rule.tumble_halvings)):
         h = jnp.where(rates.tumble > 2.0**k, 0.5 * h, h)
     return jnp.maximum(h, jnp.asarray(rule.h_min, dtype))
 

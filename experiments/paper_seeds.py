@@ -13,8 +13,8 @@ distance) and the fresh F2 (reference point :data:`discus_jax.objectives.HV_REF`
 :func:`discus_jax.optimize.pareto.hypervolume_2d`) beside the hypervolume with the F2 the search
 selected with (biased high by that selection), the longest and the most robust member, and the
 sweet spot (the knee rule) with its fresh F2 and foul fraction; the search's wall time and
-trajectories per second (``history.csv``) beside the number of front members the default step rule
-flies at its smallest step (non-spinning throws, the costly ones). Per algorithm: the median and
+trajectories per second (``history.csv``) beside the number of front members that barely spin
+(tumbling: the default step rule flies them at a quarter of its base step, the costly ones). Per algorithm: the median and
 the range of the fresh hypervolume over the seeds.
 
 Usage::
@@ -67,7 +67,7 @@ COLUMNS = (
     "sweet_fouls",
     "search_wall_s",
     "search_traj_per_s",
-    "front_at_step_floor",
+    "front_tumbling",
 )
 
 
@@ -94,22 +94,22 @@ def search_cost(folder: Path) -> tuple[int, float]:
     return int(rows[-1]["evaluations"]), float(rows[-1]["wall_time_s"])
 
 
-def at_step_floor(X) -> np.ndarray:
-    """``bool[m]``: designs the default step rule flies at its smallest step (a discus that barely
-    spins), each costing ``h_max / h_min`` times the steps of a throw at the largest step."""
+def tumbling(X) -> np.ndarray:
+    """``bool[m]``: designs whose spin does not hold the attitude (the default step rule's tumble
+    ratio τ > 2: it flies them at ``h_base / 4``, 32 times the steps of a throw at ``h_max``)."""
     import jax
     import jax.numpy as jnp
 
     from discus_jax.solvers import InertialLawsonRK4
-    from discus_jax.step_rule import StepRule
+    from discus_jax.step_rule import StepRule, release_rates
     from discus_jax.throw import default_aero
     from discus_jax.variables import Conditions, to_si
 
     aero, cond = default_aero(), Conditions()
-    solver = InertialLawsonRK4()  # the default solver (discus_jax.solvers.DEFAULT_SOLVER)
-    assert isinstance(solver.step, StepRule)
-    h = jax.vmap(lambda x: solver.step_size(to_si(x), cond, aero))(jnp.asarray(X, jnp.float32))
-    return np.asarray(h) <= solver.step.h_min * (1 + 1e-6)
+    rule = InertialLawsonRK4().step  # the default solver's rule (discus_jax.solvers.DEFAULT_SOLVER)
+    assert isinstance(rule, StepRule)
+    tau = jax.vmap(lambda x: release_rates(to_si(x), cond, rule, aero).tumble)(jnp.asarray(X, jnp.float32))
+    return np.asarray(tau) > 2.0
 
 
 def summarize(algorithm: str, seed: int, folder: Path) -> dict:
@@ -136,7 +136,7 @@ def summarize(algorithm: str, seed: int, folder: Path) -> dict:
         "sweet_fouls": float(sweet["foul_fraction"]),
         "search_wall_s": wall,
         "search_traj_per_s": traj / wall,
-        "front_at_step_floor": int(at_step_floor(fr["X"]).sum()),
+        "front_tumbling": int(tumbling(fr["X"]).sum()),
         "folder": str(folder),
     }
 
@@ -169,7 +169,7 @@ def main(argv=None):
                 f"(search {r['hv_search']:.2f}), longest {r['longest_m']:.2f} m, most robust "
                 f"{r['most_robust_m']:.2f} m, sweet spot {r['sweet_m']:.2f} m F2 {r['sweet_f2_m']:.3f} m "
                 f"fouls {100 * r['sweet_fouls']:.1f} %; search {r['search_wall_s']:.0f} s "
-                f"({r['search_traj_per_s']:,.0f} traj/s), {r['front_at_step_floor']} front members at the step floor",
+                f"({r['search_traj_per_s']:,.0f} traj/s), {r['front_tumbling']} tumbling front members",
                 flush=True,
             )
     per_alg = {}

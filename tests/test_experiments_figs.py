@@ -260,7 +260,7 @@ def test_paper_seeds_quick(tmp_path):
         assert float(r["most_robust_m"]) <= float(r["sweet_m"]) <= float(r["longest_m"])
         assert 0.0 <= float(r["sweet_fouls"]) <= 1.0 and float(r["search_wall_s"]) > 0
         assert float(r["search_traj_per_s"]) * float(r["search_wall_s"]) > 16 * 5 * 3  # the generations' throws
-        assert 0 <= int(float(r["front_at_step_floor"])) <= int(r["members"])
+        assert 0 <= int(float(r["front_tumbling"])) <= int(r["members"])
         assert (out / "runs" / f"nsga2_s{r['seed']}" / "pareto.csv").exists()
     st = s["per_algorithm"]["nsga2"]
     assert st["seeds"] == 2 and st["hv_fresh_range"][0] <= st["hv_fresh_median"] <= st["hv_fresh_range"][1]

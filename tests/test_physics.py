@@ -676,14 +676,20 @@ def test_step_rule_ladder():
             x = V.design(r=r, p=wperp / rev / np.sqrt(2), q=-wperp / rev / np.sqrt(2))
             h = float(step_rule.step_for(V.to_si(jnp.asarray(x)), cond, rule))
             assert h == pytest.approx(expect), (h_want, side, wperp, h)
-    # a discus that barely spins tumbles: h_base halved ceil(log2 τ) times, τ = sqrt(I_L M) / (I_T |R|)
+    # a discus that barely spins tumbles: h_base halved min(ceil(log2 τ), 2) times, τ = sqrt(I_L M) / (I_T |R|)
+    assert rule.tumble_halvings == 2
     for r_slow in (0.5, 0.25, 0.1, 0.0):
         xs_slow = V.to_si(jnp.asarray(V.design(r=r_slow, p=0.0, q=0.0)))
         i_l = float(V.longitudinal_inertia(xs_slow, cond))
         tau = np.sqrt(i_l * m_ref) / max(float(xs_slow[V.index("i_t")]) * r_slow * rev, 1e-30)
         assert float(step_rule.release_rates(xs_slow, cond, rule).tumble) == pytest.approx(tau, rel=1e-9)
-        want = max(rule.h_base / 2 ** math.ceil(math.log2(tau)), rule.h_min)
+        want = max(rule.h_base / 2 ** min(math.ceil(math.log2(tau)), rule.tumble_halvings), rule.h_min)
         assert float(step_rule.step_for(xs_slow, cond, rule)) == pytest.approx(want), r_slow
+        for cap in (0, 1, 3):
+            want = max(rule.h_base / 2 ** min(math.ceil(math.log2(tau)), cap), rule.h_min)
+            got = float(step_rule.step_for(xs_slow, cond, rule._replace(tumble_halvings=cap)))
+            assert got == pytest.approx(want), (r_slow, cap)
+    assert float(step_rule.step_for(V.to_si(jnp.asarray(V.design(r=0.0))), cond, rule)) == rule.h_base / 4
     slow = V.design(r=0.5, p=0.0, q=0.0)
     # a table twice as sharp (σ = 2) halves every step; 5x sharper (σ in (4, 16]) quarters it
     for factor, div in ((1.0, 1), (2.0, 2), (5.0, 4)):
@@ -696,6 +702,8 @@ def test_step_rule_ladder():
         throw.simulate(V.SWEET_SPOT, solver=BodyRK4(dt=step_rule.AUTO_STEP))
     with pytest.raises(ValueError, match="valid values"):
         throw.simulate(V.SWEET_SPOT, solver=InertialLawsonRK4(step="fast"))
+    with pytest.raises(ValueError, match="tumble_halvings"):
+        throw.simulate(V.SWEET_SPOT, solver=InertialLawsonRK4(step=step_rule.AUTO_STEP._replace(tumble_halvings=-1)))
     with pytest.raises(ValueError, match="power of 2"):
         throw.simulate(V.SWEET_SPOT, solver=InertialLawsonRK4(step=step_rule.StepRule(0.003, 0.02, 0.04)))
 

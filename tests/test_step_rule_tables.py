@@ -1,8 +1,8 @@
 """The default step (StepRule, chosen per throw at release) on coefficient tables that are not the shipped one.
 
-For each table of :data:`aero_tables.VARIANTS` (a sharper and a softer stall, a low CL
-slope, a single geometry with a sharp stall and a large CM, the shipped model with
-hysteresis), 200 GA-box releases (a slowly spinning eighth, R <= 0.4 rev/s, and a
+For the shipped table and each table of :data:`aero_tables.VARIANTS` (a sharper and a
+softer stall, a low CL slope, a single geometry with a sharp stall and a large CM, the
+shipped model with hysteresis), 200 GA-box releases (a slowly spinning eighth, R <= 0.4 rev/s, and a
 strongly wobbling eighth, |P|, |Q| >= 2 rev/s) are flown in float32 by the batch
 simulator with the default solver, and compared with the diffrax reference
 (Dopri8, rtol = atol = 1e-9, float64). Worst error <= 1 cm for each table, printed per
@@ -66,9 +66,18 @@ def _reference(name, model, paths, x) -> np.ndarray:
     return ref
 
 
+def _table(name, folder):
+    """``(model, paths)`` of the shipped table or of ``aero_tables.VARIANTS[name]``."""
+    if name == "shipped":
+        return aero.default_model(), (aero.DEFAULT_TABLE, None)
+    p_rise, p_fall = T.write_variant(name, folder)
+    return aero.default_model(table=p_rise, falling=p_fall, hysteresis=p_fall is not None), (p_rise, p_fall)
+
+
 @pytest.mark.parametrize(
     "name",
     [
+        "shipped",
         "sharp-stall",
         "soft-stall",
         "low-cl-slope",
@@ -77,10 +86,9 @@ def _reference(name, model, paths, x) -> np.ndarray:
     ],
 )
 def test_default_step_within_1cm_on_other_tables(name, tmp_path):
-    p_rise, p_fall = T.write_variant(name, tmp_path)
-    model = aero.default_model(table=p_rise, falling=p_fall, hysteresis=p_fall is not None)
+    model, paths = _table(name, tmp_path)
     x = T.releases(N, SEED)
-    ref = _reference(name, model, (p_rise, p_fall), x)
+    ref = _reference(name, model, paths, x)
     assert np.all(np.isfinite(ref)), "every release lands in the reference"
     fl = make_batch_simulator(aero=model, chunk=64, backend="xla")(x)
     d = np.asarray(fl.distance, np.float64)
@@ -105,3 +113,17 @@ def test_table_severity_of_shipped_table_is_the_rules_reference():
     kappa, cm = table_severity(aero.default_model())
     assert float(kappa) == pytest.approx(SHIPPED_KINK, rel=1e-6) and AUTO_STEP.kink_ref == SHIPPED_KINK
     assert float(cm) == pytest.approx(SHIPPED_CM_MAX, rel=1e-6) and AUTO_STEP.cm_ref == SHIPPED_CM_MAX
+
+
+def test_slow_spinners_need_the_tumble_halvings(tmp_path):
+    """The rule's tumble halvings are needed: without them the soft-stall table's slowly spinning
+    releases (the first eighth, R <= 0.4 rev/s) err by more than 1 cm; with the default two
+    they stay within 1 cm (the test above)."""
+    model, paths = _table("soft-stall", tmp_path)
+    x = T.releases(N, SEED)
+    ref = _reference("soft-stall", model, paths, x)[: N // 8]
+    none = InertialLawsonRK4(step=AUTO_STEP._replace(tumble_halvings=0))
+    fl = make_batch_simulator(aero=model, solver=none, chunk=64, backend="xla")(x[: N // 8])
+    err = np.abs(np.asarray(fl.distance, np.float64) - ref)
+    print(f"\nsoft-stall, slow spinners, no tumble halving: worst {err.max() * 100:.3f} cm")
+    assert err.max() > 2 * TOL

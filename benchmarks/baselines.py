@@ -12,10 +12,13 @@ State (13): ``(X_E, Y_E, Z_E, U, V, W, P, Q, R, q0, q1, q2, q3)``.
 
 Aerodynamics ("smooth" interpolation of the package):
 
-* per throw, inverse-distance weights ``1 / (d_g^2 + 1e-12)`` over the table's
-  geometries, ``d_g`` the Euclidean distance of the sizes (D_FCA, R_MR, THK, w)
-  normalized by the Table 1 GA ranges; the blended (CD, CL, CM) curve on the
-  table's AoA grid;
+* per throw, the package's default cross-geometry blend (``rbf``): with ``z`` the
+  sizes (D_FCA, R_MR, THK, w) normalized by the Table 1 GA ranges and ``z_g`` the
+  table's G geometries, the cubic polyharmonic interpolant with a linear tail,
+  ``s(z) = Σ_g λ_g |z - z_g|³ + c_0 + c · (z - z̄)``, ``s(z_g) = f_g``,
+  ``Σ λ_g = 0``, ``Σ λ_g (z_g - z̄) = 0``, solved once per table (pseudo-inverse of
+  the (G+5) system) as cardinal weights ``w(z)``; the blended (CD, CL, CM) curve on
+  the table's AoA grid is ``Σ_g w_g(z) f_g``;
 * linear interpolation in |AoA| on that grid; ``CD(-a) = CD(a)``,
   ``CL(-a) = -CL(a)``, ``CM(-a) = -CM(a)``;
 * with ``n = z_b``, ``W = n.v``, ``v_p = v - W n``, ``h = |v_p|``, ``a = atan2(W, h)``:
@@ -80,7 +83,6 @@ RK4_DT = 0.002
 T_MAX = 12.0
 
 _SIZE_IDX = [index(n) for n in ("d_fca", "r_mr", "thk", "w")]
-_IDW_EPS = 1e-12
 _EPS2 = 1e-9**2
 _I = {n: index(n) for n in ("gamma", "chi", "yaw", "pitch", "roll", "p", "q", "r", "i_t", "mass", "thk", "w")}
 
@@ -113,6 +115,14 @@ class BodyModel:
         self.da = float(d[0])
         self.lo = GA_LOW[_SIZE_IDX]
         self.span = GA_HIGH[_SIZE_IDX] - GA_LOW[_SIZE_IDX]
+        # cubic RBF with a linear tail over the normalized geometries: [Φ P; Pᵀ 0] [λ; c] = [f; 0]
+        zg = (self.geometry - self.lo) / self.span  # [G, 4]
+        ng = zg.shape[0]
+        self._zg, self._zbar = zg, zg.mean(axis=0)
+        r = np.sqrt(np.sum((zg[:, None, :] - zg[None, :, :]) ** 2, axis=-1))
+        tail = np.hstack([np.ones((ng, 1)), zg - self._zbar])
+        system = np.block([[r**3, tail], [tail.T, np.zeros((5, 5))]])
+        self._cardinal = np.linalg.pinv(system, rcond=1e-10)[:ng]  # [G, G+5]: w(z) = K [φ(z), 1, z - z̄]
         self.speed, self.release, self.rho, self.g = float(speed), np.asarray(release, float), float(rho), float(g)
         self.wind = np.asarray(wind, float)
         self.i_l = float(i_l)
@@ -120,12 +130,11 @@ class BodyModel:
 
     # -- per-throw constants ------------------------------------------------------
     def blend(self, X):
-        """IDW blend across geometries: ``X float[B, 14]`` (Table 1 units) -> curves ``float[B, A, 3]``."""
-        z = (X[:, _SIZE_IDX] - self.lo) / self.span
-        zg = (self.geometry - self.lo) / self.span
-        d2 = np.sum((zg[None, :, :] - z[:, None, :]) ** 2, axis=-1)  # [B, G]
-        w = 1.0 / (d2 + _IDW_EPS)
-        w /= w.sum(axis=1, keepdims=True)
+        """RBF blend across geometries: ``X float[B, 14]`` (Table 1 units) -> curves ``float[B, A, 3]``."""
+        z = (X[:, _SIZE_IDX] - self.lo) / self.span  # [B, 4]
+        r = np.sqrt(np.sum((z[:, None, :] - self._zg[None, :, :]) ** 2, axis=-1))  # [B, G]
+        basis = np.hstack([r**3, np.ones((z.shape[0], 1)), z - self._zbar])  # [B, G+5]
+        w = basis @ self._cardinal.T  # [B, G], each row sums to 1
         return np.einsum("bg,gac->bac", w, self.coeffs)
 
     def params(self, X):

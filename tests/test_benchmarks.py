@@ -91,3 +91,17 @@ def test_scaling_script_smoke(tmp_path):
         timeout=600,
     )
     assert bad.returncode == 2 and "valid parts are" in bad.stderr
+
+
+def test_baselines_agree_with_the_reference():
+    """The independent NumPy RK4 and SciPy solve_ivp implementations of the body model (the
+    throughput baselines, same aerodynamic model as the package's default) land within 1 cm of
+    the diffrax reference on sweet-spot and GA-box releases."""
+    sys.path.insert(0, str(ROOT / "benchmarks"))
+    try:
+        import baselines
+    finally:
+        sys.path.pop(0)
+    out = baselines.validate(n=6, peer_tolerances=False)
+    assert out["ok"], out
+    assert out["numpy_max_err_m"] < 0.01 and out["scipy_max_err_m"] < 0.01

@@ -61,9 +61,10 @@ class StepRule(NamedTuple):
     attitude the moment rather than the spin governs (``τ = sqrt(I_L M) / (I_T |R|) > 1``),
     has it halved ``min(ceil(log2 τ), tumble_halvings)`` more times (it tumbles, and its
     flight is sensitive to the attitude's history), down to ``h_min``. Two such halvings
-    bring the slowly spinning releases of every test table within 0.15 cm of the reference
-    (none: 4 cm on the soft-stall table), and a third gains at most 0.015 cm there at twice
-    the cost (``tests/test_step_rule_tables.py``), so a non-spinning discus (τ → ∞) from the
+    bring the slowly spinning releases of every test table within 0.09 cm of the reference
+    (none: 4.0 cm on the soft-stall table; one: 0.70 cm), and a third gains at most 0.004 cm
+    there for twice those throws' steps (``tests/test_step_rule_tables.py``,
+    ``experiments/step_rule.py``), so a non-spinning discus (τ → ∞) from the
     base step ``h_base`` flies at ``h_base / 4``. Below that a few non-spinning throws no
     longer converge with the step: they are chaotic at the centimetre level (a 1e-7 relative
     change of the release moves the landing by ~1 cm; ``docs/accuracy.md``).

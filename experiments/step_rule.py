@@ -13,6 +13,18 @@ Seeds 20140101 (its first 200 releases are ``tests/test_reference.py``'s) and 77
 were used, with ``benchmarks/step_size.py``'s sets, to calibrate the rule; 4242 is a
 fresh check. This is where the README's figures on the rule's fresh validation sets
 and on the kinks of the linear interpolant come from.
+
+Then the tumbling throws (``--tumbling-seeds``, default 11 and 12, 4,500 GA-box releases
+each; those with the rule's tumble ratio τ > 2, which it halves twice): their worst, 99th
+percentile and median error against the diffrax reference (rtol = atol = 1e-10) at 1.25,
+0.625 (the rule's step for them on the shipped table) and 0.3125 ms, float32 and float64,
+and for the worst one at the rule's step its conditioning: the largest change of the
+reference distance under five random relative changes of the release of 1e-7 and 1e-6.
+Last, how many tumble halvings the rule needs (``StepRule.tumble_halvings``, default 2): on the
+tables of ``tests/test_step_rule_tables.py`` (the shipped one and ``tests/aero_tables.py``'s
+variants, 200 releases each, its cached references), the worst error of all releases and of the
+slowly spinning eighth with 0 to 3 halvings, and the steps that costs. ``--tumbling-only`` runs
+these last two parts alone.
 """
 
 from __future__ import annotations
@@ -30,7 +42,7 @@ import jax  # noqa: E402
 import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
 
-from discus_jax import aero, reference, step_rule, variables  # noqa: E402
+from discus_jax import aero, reference, step_rule, throw, variables  # noqa: E402
 from discus_jax.batch import make_batch_simulator  # noqa: E402
 from discus_jax.solvers import InertialLawsonRK4  # noqa: E402
 
@@ -48,10 +60,14 @@ def main(argv=None) -> int:
         help="extra StepRule(turn_rad:cm_moment) variants for smooth, to show the calibration's margins",
     )
     ap.add_argument("--out", type=Path, default=Path(__file__).parent / "results" / "step_rule.json")
+    ap.add_argument("--tumbling-seeds", default="11,12")
+    ap.add_argument("--tumbling-only", action="store_true", help="run only the tumbling-throw part")
     a = ap.parse_args(argv)
     jax.config.update("jax_enable_x64", True)
     res = {"n": a.n, "results": {}}
-    for seed in [int(s) for s in a.seeds.split(",") if s.strip()]:
+    if a.tumbling_only and a.out.exists():
+        res = json.loads(a.out.read_text())
+    for seed in [] if a.tumbling_only else [int(s) for s in a.seeds.split(",") if s.strip()]:
         X = np.random.default_rng(seed).uniform(variables.GA_LOW, variables.GA_HIGH, size=(a.n, variables.N_VARS))
         x_si = jax.vmap(variables.to_si)(jnp.asarray(X))
         for method in [m.strip() for m in a.methods.split(",") if m.strip()]:
@@ -88,10 +104,120 @@ def main(argv=None) -> int:
                     f"{rate:8,.0f} traj/s" + (f"  steps {hist}" if dt == "auto" else ""),
                     flush=True,
                 )
+    tumbling_seeds = [int(s) for s in a.tumbling_seeds.split(",") if s.strip()]
+    if tumbling_seeds:
+        res["tumbling"] = tumbling(tumbling_seeds)
+    res["tumble_halvings"] = tumble_halvings()
     a.out.parent.mkdir(parents=True, exist_ok=True)
     a.out.write_text(json.dumps(res, indent=2) + "\n")
     print(f"wrote {a.out}")
     return 0
+
+
+def tumbling(seeds, n: int = 4500, tol: float = 1e-10) -> dict:
+    """The tumbling part of the module docstring (float64 must be enabled)."""
+    model = aero.default_model()
+    X = np.concatenate(
+        [np.random.default_rng(s).uniform(variables.GA_LOW, variables.GA_HIGH, (n, variables.N_VARS)) for s in seeds]
+    )
+    origin = [(s, i) for s in seeds for i in range(n)]
+    rates = jax.vmap(lambda x: step_rule.release_rates(variables.to_si(x), aero=model))(jnp.asarray(X))
+    pick = np.nonzero(np.asarray(rates.tumble) > 2.0)[0]
+    S = X[pick]
+    t0 = time.perf_counter()
+    ref_fn = jax.jit(jax.vmap(lambda x: reference.reference_flight(x, aero=model, rtol=tol, atol=tol).distance))
+    ref = np.asarray(ref_fn(jnp.asarray(S)))
+    print(
+        f"tumbling (tau > 2): {len(S)} of {len(X)} GA-box releases (seeds {seeds}), reference in "
+        f"{time.perf_counter() - t0:.1f} s",
+        flush=True,
+    )
+    out = {"seeds": list(seeds), "n_per_seed": n, "releases": int(len(S)), "reference_tol": tol, "steps": {}}
+    worst_at_rule = None
+    for dt in (0.00125, 0.000625, 0.0003125):
+        solver = InertialLawsonRK4(step=dt)
+        sim = jax.jit(jax.vmap(lambda x, s=solver: throw.simulate(x, aero=model, solver=s, loop="while").distance))
+        for dtype in (jnp.float32, jnp.float64):
+            e = np.abs(np.asarray(sim(jnp.asarray(S, dtype)), np.float64) - ref) * 100
+            k = int(np.argmax(e))
+            row = {
+                "worst_cm": float(e.max()),
+                "over_1cm": int((e > 1.0).sum()),
+                "p99_cm": float(np.percentile(e, 99)),
+                "median_cm": float(np.median(e)),
+                "worst_release": list(origin[pick[k]]),
+            }
+            out["steps"].setdefault(f"{dt * 1e3:g} ms", {})[np.dtype(dtype).name] = row
+            if dt == 0.000625 and dtype == jnp.float32:
+                worst_at_rule = k
+            print(
+                f"  {dt * 1e3:6.4g} ms {np.dtype(dtype).name}: worst {row['worst_cm']:.3f} cm (seed, release "
+                f"{tuple(row['worst_release'])}), {row['over_1cm']} over 1 cm, 99th pct {row['p99_cm']:.3f} cm, "
+                f"median {row['median_cm']:.4f} cm",
+                flush=True,
+            )
+    assert worst_at_rule is not None
+    x = S[worst_at_rule]
+    f = jax.jit(lambda x: reference.reference_flight(x, aero=model, rtol=1e-11, atol=1e-11).distance)
+    d0 = float(f(jnp.asarray(x)))
+    rng = np.random.default_rng(0)
+    cond = {}
+    for eps in (1e-7, 1e-6):
+        dd = [abs(float(f(jnp.asarray(x * (1 + eps * rng.standard_normal(x.shape))))) - d0) for _ in range(5)]
+        cond[f"{eps:g}"] = float(max(dd) * 100)
+    out["worst_at_rule"] = {
+        "release": list(origin[pick[worst_at_rule]]),
+        "r_revpers": float(x[variables.index("r")]),
+        "max_change_cm_under_relative_perturbation": cond,
+    }
+    print(
+        f"  worst at the rule's step, (seed, release) {tuple(origin[pick[worst_at_rule]])}, R "
+        f"{x[variables.index('r')]:.4f} rev/s: its reference distance moves by up to "
+        + ", ".join(f"{v:.2f} cm under {k}" for k, v in cond.items()),
+        flush=True,
+    )
+    return out
+
+
+def tumble_halvings(caps=(0, 1, 2, 3)) -> dict:
+    """The last part of the module docstring: ``{table: {cap: row}}``."""
+    import sys
+    import tempfile
+
+    tests = Path(__file__).resolve().parent.parent / "tests"
+    sys.path.insert(0, str(tests))
+    try:
+        import test_step_rule_tables as tables
+    finally:
+        sys.path.pop(0)
+    out = {}
+    folder = Path(tempfile.mkdtemp())
+    for name in ("shipped", *tables.T.VARIANTS):
+        model, paths = tables._table(name, folder)
+        x = tables.T.releases(tables.N, tables.SEED)
+        ref = tables._reference(name, model, paths, x)
+        slow = slice(0, tables.N // 8)
+        for cap in caps:
+            solver = InertialLawsonRK4(step=step_rule.AUTO_STEP._replace(tumble_halvings=cap))
+            d = np.asarray(make_batch_simulator(aero=model, solver=solver, chunk=64, backend="xla")(x).distance)
+            e = np.abs(d.astype(np.float64) - ref) * 100
+            h = np.asarray(
+                jax.vmap(lambda xi, s=solver: s.step_size(variables.to_si(xi), variables.Conditions(), model))(
+                    jnp.asarray(x)
+                )
+            )
+            row = {
+                "worst_cm": float(e.max()),
+                "slow_spin_worst_cm": float(e[slow].max()),
+                "mean_steps_per_s": float(np.mean(1 / h)),
+            }
+            out.setdefault(name, {})[str(cap)] = row
+            print(
+                f"  {name:13s} tumble halvings {cap}: worst {row['worst_cm']:.3f} cm, slowly spinning eighth "
+                f"{row['slow_spin_worst_cm']:.3f} cm, mean 1/h {row['mean_steps_per_s']:.0f} steps/s of flight",
+                flush=True,
+            )
+    return out
 
 
 if __name__ == "__main__":

@@ -89,8 +89,9 @@ def tumbling(X, conditions, model, solver):
     """``bool[B]``: throws whose spin does not hold the attitude (the step rule's tumble ratio
     τ > 2, so its step is halved twice for tumbling). Their float32 landing point is
     ill-conditioned at the centimetre level: ``ga_box(4500, 11)[2836]`` (R = 0.0006 rev/s) moves
-    by up to 1.4 cm under a 1e-7 relative change of its release, and the two float32 kernels
-    land it 12 mm apart; the other 559 of 560 such GA-box releases agree to 0.8 mm."""
+    by up to 1.4 cm under a 1e-7 relative change of its release (``experiments/step_rule.py
+    --tumbling-only``), and the two float32 kernels land it 12 mm apart; over the 284 tumbling
+    throws of that set the 99th percentile gap is 0.08 mm (``pytest -s``)."""
     if not isinstance(solver.step, StepRule):
         return np.zeros(len(X), bool)
     tau = jax.vmap(lambda x: release_rates(variables.to_si(x), conditions, solver.step, model).tumble)(

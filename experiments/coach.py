@@ -232,8 +232,7 @@ def main(argv=None):
         help="one speed (26 m/s), pop 16, 3 generations, n 4, 64 fresh, small sensitivity",
     )
     a = p.parse_args(argv)
-    # float64 available for the sensitivity (the search's evaluator stays float32; NSGA-II's own
-    # random draws are then float64)
+    # float64 available for the sensitivity (the search passes float32 arrays)
     jax.config.update("jax_enable_x64", True)
     if a.quick:
         a.speeds, a.pop, a.generations, a.n, a.n_fresh, a.n_select = [26.0], 16, 3, 4, 64, 32

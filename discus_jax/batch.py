@@ -1,55 +1,227 @@
-"""Batched, jit-compiled and device-sharded evaluation of many throws.
+"""Many throws at once: :func:`make_batch_simulator`, and the backends that run them as objects.
 
-:func:`discus_jax.simulate` is a single-trajectory function; this module applies
-batching, compilation and sharding from outside:
+:func:`discus_jax.simulate` is a single-trajectory function; a backend applies batching,
+compilation and placement from outside (as ``jax-md`` leaves vmap and jit to the caller):
 
-* the batch axis is split over a 1-D ``jax.sharding.Mesh`` (axis ``"batch"``)
-  with ``jax.shard_map``: each device runs its own slice;
-* within a device, ``lax.map(..., batch_size=chunk)`` runs cache-sized vmapped
-  chunks one after another, each a ``while_loop`` that stops when the chunk's last
-  throw has landed; the device's throws are first sorted by expected step count
-  (:func:`~discus_jax.step_rule.expected_steps`), so that a chunk holds throws of
-  similar length.
+* :class:`XLA` (``devices``, ``chunk``): ``jit`` + ``vmap`` + ``shard_map`` over a mesh of
+  devices (:mod:`discus_jax.sharding`); traceable by ``jax.grad``, the accelerator and
+  multi-host path;
+* :class:`Native` (``threads``): the C kernel of :mod:`discus_jax.native` through a
+  ``pure_callback``, threads over lane blocks; CPU only, forward only;
+* :class:`Auto` (the default): :class:`Native` on a single-process CPU host where the kernel
+  builds and integrates the model, else :class:`XLA` (saying once why, when the kernel
+  does not build).
 
-On a CPU host force several devices (:func:`use_cpu_devices`, i.e.
-``jax_num_cpu_devices``, or ``XLA_FLAGS=--xla_force_host_platform_device_count=N``,
-before JAX starts) so that each core runs its own loop. Across hosts, call
-:func:`init_distributed` (``jax.distributed.initialize``) first; the mesh then
-spans the global device list and the same code runs unchanged.
+Each backend says what it cannot run (:meth:`Backend.why_not`), is resolved for a
+configuration (:meth:`Backend.resolve`), runs a traceable batch (:meth:`Backend.flights`)
+and compiles a host-level function (:meth:`Backend.compile`). :data:`BACKENDS` maps the
+command line's and ``run.json``'s names to the classes.
 """
 
 from __future__ import annotations
 
+import abc
 import dataclasses
-import os
-from collections.abc import Callable
-from typing import Any
+import functools
+import warnings
+from collections.abc import Callable, Sequence
+from typing import Any, ClassVar
 
 import jax
 import jax.numpy as jnp
 import numpy as np
-from jax.sharding import Mesh, PartitionSpec
+from jax.core import Tracer
+from jax.sharding import Mesh
 
 from . import aero as _aero
+from . import native as _native
+from . import sharding
+from .defaults import BATCH_DTYPE, CHUNK
 from .flight import Flight
 from .solvers import DEFAULT_SOLVER, Solver
-from .step_rule import vacuum_flight_time
-from .throw import DEFAULT_T_MAX, check_t_max, default_aero, simulate
-from .variables import Conditions, to_si
+from .throw import DEFAULT_T_MAX, check_t_max, default_aero
+from .variables import Conditions
 
 __all__ = [
-    "DEFAULT_CHUNK",
+    "BACKENDS",
+    "Auto",
+    "Backend",
     "BatchSimulator",
-    "batch_mesh",
-    "init_distributed",
+    "Compiled",
+    "Native",
+    "XLA",
+    "backend_from_name",
     "make_batch_simulator",
-    "map_sharded",
-    "sharded_simulate",
-    "use_cpu_devices",
 ]
 
-#: Throws per vmapped chunk on one device (fits the CPU caches; larger on GPUs).
-DEFAULT_CHUNK = 256
+_warned: set[str] = set()
+
+
+class Compiled:
+    """A host-level callable of a traceable ``fn``: ``jit`` with the backend's compile options,
+    and the plain ``jit`` of ``fn`` when called inside another trace (compile options belong
+    to the outermost ``jit``), or the multi-host form where one applies."""
+
+    def __init__(self, fn: Callable, outer: Callable):
+        self._inner = jax.jit(fn)
+        self._outer = outer
+
+    def __call__(self, *args):
+        if any(isinstance(a, Tracer) for a in args):
+            return self._inner(*args)
+        return self._outer(*args)
+
+
+class Backend(abc.ABC):
+    """Where a batch of throws runs (an immutable, comparable object)."""
+
+    name: ClassVar[str]
+
+    @abc.abstractmethod
+    def why_not(self, aero: _aero.AeroModel, solver: Solver, dtype) -> str | None:
+        """None if this backend runs the configuration here, else why not (a sentence)."""
+
+    def resolve(self, aero: _aero.AeroModel, solver: Solver, dtype) -> Backend:
+        """The concrete backend that runs this configuration: ``self``, or ``ValueError`` saying
+        why it cannot (:class:`Auto` chooses instead)."""
+        why = self.why_not(aero, solver, dtype)
+        if why:
+            raise ValueError(f"backend {self!r}: {why}")
+        return self
+
+    @abc.abstractmethod
+    def flights(self, x, conditions, aero: _aero.AeroModel, *, solver: Solver, t_max: float) -> Flight:
+        """Traceable: the flights of ``x: float[B, 14]`` (Table 1 units; its dtype sets the
+        precision), :class:`~discus_jax.flight.Flight` of ``float[B]`` fields."""
+
+    @abc.abstractmethod
+    def compile(self, fn: Callable) -> Callable:
+        """A host-level callable of the traceable ``fn(*arrays) -> pytree`` (:class:`Compiled`)."""
+
+    @property
+    @abc.abstractmethod
+    def n_devices(self) -> int:
+        """Devices the throws are split over (the native kernel splits them over threads: 1)."""
+
+
+@dataclasses.dataclass(frozen=True)
+class XLA(Backend):
+    """``jit`` + ``vmap`` + ``shard_map`` over ``devices`` (default: all global devices), in
+    vmapped chunks of ``chunk`` throws per device (:func:`discus_jax.sharding.sharded_simulate`).
+
+    Differentiable (``jax.grad`` through a traced call), the accelerator path, and multi-host
+    after :func:`~discus_jax.sharding.init_distributed`: every process calls with the same
+    inputs and gets the whole result (NumPy arrays)."""
+
+    devices: Sequence | None = None
+    chunk: int = CHUNK
+    name: ClassVar[str] = "xla"
+
+    def __post_init__(self):
+        sharding.check_chunk(self.chunk)
+        if self.devices is not None:
+            object.__setattr__(self, "devices", tuple(self.devices))
+
+    @functools.cached_property
+    def mesh(self) -> Mesh:
+        """The 1-D mesh (axis ``"batch"``) the throws are split over."""
+        return sharding.batch_mesh(self.devices)
+
+    def why_not(self, aero, solver, dtype) -> str | None:
+        return None
+
+    def flights(self, x, conditions, aero, *, solver, t_max) -> Flight:
+        return sharding.sharded_simulate(
+            x, conditions, aero, mesh=self.mesh, chunk=self.chunk, solver=solver, t_max=t_max
+        )
+
+    def compile(self, fn: Callable) -> Callable:
+        options = sharding.compiler_options(self.mesh)
+        if jax.process_count() > 1:
+            return Compiled(fn, sharding.replicated_call(fn, self.mesh, compiler_options=options))
+        return Compiled(fn, jax.jit(fn, compiler_options=options))
+
+    @property
+    def n_devices(self) -> int:
+        return int(self.mesh.devices.size)
+
+
+@dataclasses.dataclass(frozen=True)
+class Native(Backend):
+    """The C kernel of :mod:`discus_jax.native` (``threads``: default
+    :func:`~discus_jax.native.default_threads`): the inertial formulation with any step rule
+    and any aerodynamic model whose prepared curve is a node table over AoA, hysteresis and
+    vacuum included; float32 and float64; single-process CPU hosts; no derivatives."""
+
+    threads: int | None = None
+    name: ClassVar[str] = "native"
+
+    def __post_init__(self):
+        t = self.threads
+        if t is not None and (isinstance(t, bool) or not isinstance(t, int) or t < 1):
+            raise ValueError(f"threads = {t!r}: valid values are integers >= 1, or None (one per core)")
+
+    def why_not(self, aero, solver, dtype) -> str | None:
+        return _native.unsupported_reason(aero, solver=solver, dtype=dtype) or _native.unavailable_reason(dtype)
+
+    def flights(self, x, conditions, aero, *, solver, t_max) -> Flight:
+        return _native.native_flight(x, conditions, aero, solver=solver, t_max=t_max, threads=self.threads)
+
+    def compile(self, fn: Callable) -> Callable:
+        run = jax.jit(fn)
+        return Compiled(fn, run)
+
+    @property
+    def n_devices(self) -> int:
+        return 1
+
+
+@dataclasses.dataclass(frozen=True)
+class Auto(Backend):
+    """:class:`Native` on a single-process CPU host where the kernel builds and integrates the
+    configuration, else :class:`XLA` (warning once when the kernel cannot be built)."""
+
+    xla: XLA = XLA()
+    native: Native = Native()
+    name: ClassVar[str] = "auto"
+
+    def why_not(self, aero, solver, dtype) -> str | None:
+        return None
+
+    def resolve(self, aero, solver, dtype) -> Backend:
+        why = _native.unsupported_reason(aero, solver=solver, dtype=dtype)
+        if why or jax.default_backend() != "cpu":
+            return self.xla
+        reason = _native.unavailable_reason(dtype)
+        if reason is not None:
+            if reason not in _warned:
+                _warned.add(reason)
+                warnings.warn(
+                    f"discus_jax: the native CPU kernel is unavailable ({reason}); using the XLA path", stacklevel=3
+                )
+            return self.xla
+        return self.native
+
+    def flights(self, x, conditions, aero, *, solver, t_max) -> Flight:
+        return self.resolve(aero, solver, x.dtype).flights(x, conditions, aero, solver=solver, t_max=t_max)
+
+    def compile(self, fn: Callable) -> Callable:
+        raise TypeError("Auto() is resolved for a configuration first (Auto().resolve(aero, solver, dtype))")
+
+    @property
+    def n_devices(self) -> int:
+        raise TypeError("Auto() is resolved for a configuration first (Auto().resolve(aero, solver, dtype))")
+
+
+#: The backends by the names the command line (``--backend``) and ``run.json`` use.
+BACKENDS: dict[str, type[Backend]] = {cls.name: cls for cls in (XLA, Native, Auto)}
+
+
+def backend_from_name(name: str) -> Backend:
+    """The default-constructed backend for a name in :data:`BACKENDS` (``ValueError`` otherwise)."""
+    if name not in BACKENDS:
+        raise ValueError(f"backend = {name!r}: valid values are {', '.join(map(repr, BACKENDS))}")
+    return BACKENDS[name]()
 
 
 @dataclasses.dataclass(eq=False)
@@ -57,181 +229,21 @@ class BatchSimulator:
     """What :func:`make_batch_simulator` returns: ``sim(X: float[B, 14]) -> Flight``.
 
     Attributes:
-        fn: the call itself.
-        n_devices: devices the throws are split over (1 on the native kernel).
-        mesh: the ``jax.sharding.Mesh`` of the XLA path (None on the native kernel).
-        backend: ``"xla"`` or ``"native"``.
+        fn: the call itself (host level: NumPy or JAX arrays in).
+        backend: the resolved :class:`Backend` that runs it.
+        dtype: the precision the designs are cast to.
     """
 
     fn: Callable[[Any], Flight]
-    n_devices: int
-    mesh: Mesh | None
-    backend: str
+    backend: Backend
+    dtype: Any
+
+    @property
+    def n_devices(self) -> int:
+        return self.backend.n_devices
 
     def __call__(self, x) -> Flight:
         return self.fn(x)
-
-
-def use_cpu_devices(n: int | None = None, *, query: bool = True) -> int | None:
-    """Ask XLA for ``n`` host CPU devices (default: one per core) before JAX initializes.
-
-    Returns the number of devices JAX then has (unchanged if the backend was already
-    up). ``query=False`` returns None without starting the backend, so that
-    :func:`init_distributed` can still be called afterwards.
-    """
-    n = int(n or os.cpu_count() or 1)
-    try:
-        jax.config.update("jax_num_cpu_devices", n)
-    except RuntimeError:
-        pass
-    return len(jax.devices()) if query else None
-
-
-def init_distributed(**kwargs) -> None:
-    """Multi-host start: ``jax.distributed.initialize(**kwargs)`` (coordinator, process id...)."""
-    jax.distributed.initialize(**kwargs)
-
-
-def batch_mesh(devices=None) -> Mesh:
-    """A 1-D mesh with axis ``"batch"`` over ``devices`` (default: all global devices)."""
-    devs = np.asarray(jax.devices() if devices is None else devices)
-    return Mesh(devs.reshape(-1), ("batch",))
-
-
-#: XLA:CPU compile options of the batch paths: 512-bit vectors (results bit-identical to
-#: XLA's default; faster, see docs/performance.md). Not fast math (``xla_cpu_enable_fast_math``):
-#: it reassociates the Kahan-compensated state sums, which float32 throws at the smallest step
-#: (tens of thousands of steps) need.
-XLA_CPU_OPTIONS = {"xla_cpu_prefer_vector_width": 512}
-
-
-def compiler_options(mesh: Mesh) -> dict | None:
-    """:data:`XLA_CPU_OPTIONS` when every device of ``mesh`` is a CPU, else None (XLA's defaults)."""
-    return dict(XLA_CPU_OPTIONS) if all(d.platform == "cpu" for d in mesh.devices.flat) else None
-
-
-def _pad_rows(x, multiple: int, xp=jnp):
-    """``x`` with copies of row 0 appended up to a multiple of ``multiple`` rows."""
-    pad = (-x.shape[0]) % multiple
-    return xp.concatenate([x, xp.broadcast_to(x[:1], (pad, x.shape[1]))], axis=0) if pad else x
-
-
-def _strip(fl: Flight) -> Flight:
-    return fl._replace(trajectory=None)
-
-
-def sharded_simulate(
-    x,
-    conditions: Conditions,
-    aero: _aero.AeroModel,
-    *,
-    mesh: Mesh,
-    chunk: int = DEFAULT_CHUNK,
-    solver: Solver | None = None,
-    t_max: float = DEFAULT_T_MAX,
-    backend: str = "xla",
-) -> Flight:
-    """Traceable: simulate ``x: float[B, 14]`` (Table 1 units) sharded over ``mesh``.
-
-    Use inside ``jax.jit``. Pads B to a multiple of the device count with copies
-    of row 0 and trims the result. Returns :class:`~discus_jax.flight.Flight` with
-    ``float[B]`` fields. Each device sorts its throws by their estimated step count
-    (vacuum flight time over the throw's step) before chunking, so that a chunk's
-    while loop, which runs until its last throw lands, is not held up by one long or
-    small-step throw among short ones.
-
-    ``backend`` (:func:`discus_jax.native.resolve_backend`): ``"native"`` or ``"auto"`` may
-    run the native CPU kernel instead (then ``mesh`` and ``chunk`` are not used).
-    """
-    _check_chunk(chunk)
-    solver = (DEFAULT_SOLVER if solver is None else solver).check()
-    if chosen_backend(backend, aero, solver, x.dtype) == "native":
-        from .native import sharded_simulate as native_sharded
-
-        return native_sharded(x, conditions, aero, solver=solver, t_max=t_max)
-
-    def key(xi):
-        x_si = to_si(xi)
-        return vacuum_flight_time(x_si, conditions) / solver.step_size(x_si, conditions, aero)
-
-    def one(xi):
-        return simulate(xi, conditions, aero, solver=solver, t_max=t_max, loop="while")
-
-    return map_sharded(one, x, mesh=mesh, chunk=chunk, sort_key=key)
-
-
-def _check_chunk(chunk: int) -> None:
-    if isinstance(chunk, bool) or not (isinstance(chunk, int) and chunk >= 1):
-        raise ValueError(f"chunk = {chunk!r}: valid values are integers >= 1")
-
-
-def _sharded_sorted(local: Callable, x, mesh: Mesh, sort_key: Callable | None) -> Flight:
-    """``local(xl) -> Flight`` on each device's rows of ``x: float[B, 14]`` (``shard_map``
-    over ``mesh``), the rows first ordered by ``sort_key`` (ascending)
-    and the results put back in the input order. Pads B to a multiple of the device
-    count with copies of row 0 and trims the result."""
-    b = x.shape[0]
-    x = _pad_rows(x, mesh.devices.size)
-
-    def on_device(xl):
-        if sort_key is None:
-            return local(xl)
-        key = jax.vmap(sort_key)(xl)
-        perm = jnp.argsort(key, stable=True)
-        out = local(xl[perm])
-        # back to the input order: row perm[j] of the input is row j here
-        return jax.tree_util.tree_map(lambda a: jnp.zeros_like(a).at[perm].set(a), out)
-
-    out = jax.shard_map(
-        on_device, mesh=mesh, in_specs=PartitionSpec("batch"), out_specs=PartitionSpec("batch"), check_vma=False
-    )(x)
-    if x.shape[0] != b:
-        out = jax.tree_util.tree_map(lambda a: a[:b], out)
-    return out
-
-
-def map_sharded(
-    one: Callable, x, *, mesh: Mesh, chunk: int = DEFAULT_CHUNK, sort_key: Callable | None = None
-) -> Flight:
-    """Traceable: apply a single-throw function ``one(x[14]) -> Flight`` to ``x: float[B, 14]``,
-    sharded over ``mesh`` (``shard_map``) and in vmapped chunks on each device (``lax.map``).
-
-    Pads B to a multiple of the device count with copies of row 0 and trims the result.
-    ``sort_key(x[14]) -> scalar``, if given, orders each device's throws (ascending)
-    before chunking, e.g. by expected cost; results come back in the input order.
-    """
-
-    def local(xl):
-        n = xl.shape[0]
-        # Whole chunks only: lax.map would compile a second copy of the kernel for a
-        # remainder. (The padding copies of a row land in the last chunk, which holds
-        # the costliest throws after sorting anyway.)
-        size = min(chunk, n)
-        xl = _pad_rows(xl, size)
-        out = jax.lax.map(lambda xi: _strip(one(xi)), xl, batch_size=size)
-        if xl.shape[0] != n:
-            out = jax.tree_util.tree_map(lambda a: a[:n], out)
-        return out
-
-    return _sharded_sorted(local, x, mesh, sort_key)
-
-
-def _call_multiprocess(run, x: np.ndarray, mesh: Mesh) -> Flight:
-    """Multi-host call: every process passes the same ``x``; each feeds its devices' rows.
-
-    The batch is padded on the host to a multiple of the global device count, laid
-    out as one global array sharded over the mesh (``jax.make_array_from_callback``),
-    and the result gathered back to every process (``process_allgather``), so each
-    host returns the whole :class:`Flight` as NumPy arrays.
-    """
-    from jax.experimental import multihost_utils
-    from jax.sharding import NamedSharding
-
-    b = x.shape[0]
-    x = _pad_rows(x, mesh.devices.size, np)
-    xg = jax.make_array_from_callback(x.shape, NamedSharding(mesh, PartitionSpec("batch")), lambda idx: x[idx])
-    out = multihost_utils.process_allgather(run(xg), tiled=True)
-    return jax.tree_util.tree_map(lambda a: np.asarray(a)[:b], out)
 
 
 def make_batch_simulator(
@@ -240,63 +252,32 @@ def make_batch_simulator(
     *,
     solver: Solver | None = None,
     t_max: float = DEFAULT_T_MAX,
-    dtype=jnp.float32,
-    devices=None,
-    chunk: int = DEFAULT_CHUNK,
-    backend: str = "auto",
+    dtype=BATCH_DTYPE,
+    backend: Backend = Auto(),
 ) -> BatchSimulator:
-    """A jitted function ``X: float[B, 14] (Table 1 units) -> Flight`` of ``float[B]`` fields.
+    """A compiled function ``X: float[B, 14] (Table 1 units) -> Flight`` of ``float[B]`` fields.
 
-    ``solver`` defaults to :data:`~discus_jax.solvers.DEFAULT_SOLVER` (the same default
-    as :func:`~discus_jax.throw.simulate`). ``dtype`` (float32 default) sets the
-    precision; ``devices`` the mesh (default all global devices). The returned
-    :class:`BatchSimulator` has attributes ``n_devices``, ``mesh`` and ``backend``.
+    ``solver`` defaults to :data:`~discus_jax.solvers.DEFAULT_SOLVER` (the same default as
+    :func:`~discus_jax.throw.simulate`); ``dtype`` (default float32,
+    :data:`~discus_jax.defaults.BATCH_DTYPE`) sets the precision; ``backend`` (default
+    :class:`Auto`) where the throws run: ``XLA(devices=..., chunk=...)``, ``Native(threads=...)``.
+    The returned :class:`BatchSimulator` says which backend runs (``.backend``).
 
-    Multi-host: after :func:`init_distributed` in every process, each process calls
-    the simulator with the same ``X``; the throws are split over all hosts' devices
-    and every process gets the whole result (NumPy arrays).
-
-    ``backend``: ``"auto"`` (default: the native kernel on a single-process CPU host
-    where it builds and supports the configuration and no ``devices`` are named, else
-    XLA), ``"xla"`` (this module's drivers: sharded over ``devices``, traceable by
-    ``jax.grad``, the accelerator path) or ``"native"`` (the C kernel of
-    :mod:`discus_jax.native`, threads over lane blocks; ``devices``, ``chunk`` and the
-    driver are then not used). The callable's ``backend`` attribute says which.
+    Multi-host (:class:`XLA` after :func:`~discus_jax.sharding.init_distributed` in every
+    process): each process calls the simulator with the same ``X``; the throws are split over
+    all hosts' devices and every process gets the whole result (NumPy arrays).
     """
-    _check_chunk(chunk)  # before anything is traced or run
+    if not isinstance(backend, Backend):
+        raise ValueError(f"backend = {backend!r}: expected a backend object (XLA(), Native() or Auto())")
     check_t_max(t_max)
     if aero is None:
         aero = default_aero()
     solver = (DEFAULT_SOLVER if solver is None else solver).check()
-    if chosen_backend(backend, aero, solver, dtype, devices) == "native":
-        from .native import make_native_simulator
-
-        return make_native_simulator(conditions, aero, solver=solver, t_max=t_max, dtype=dtype)
-    mesh = batch_mesh(devices)
-
-    def run_(xb):
-        return sharded_simulate(xb, conditions, aero, mesh=mesh, chunk=chunk, solver=solver, t_max=t_max)
-
-    run = jax.jit(run_, compiler_options=compiler_options(mesh))
+    dtype = np.dtype(dtype)
+    chosen = backend.resolve(aero, solver, dtype)
+    run = chosen.compile(lambda xb: chosen.flights(xb, conditions, aero, solver=solver, t_max=t_max))
 
     def call(x) -> Flight:
-        if jax.process_count() == 1:
-            return run(jnp.asarray(np.asarray(x), dtype=dtype))
-        return _call_multiprocess(run, np.asarray(x, dtype=dtype), mesh)
+        return run(jnp.asarray(np.asarray(x), dtype=dtype) if jax.process_count() == 1 else np.asarray(x, dtype))
 
-    return BatchSimulator(call, n_devices=mesh.devices.size, mesh=mesh, backend="xla")
-
-
-# ---------------------------------------------------------------- native backend hook
-
-
-def chosen_backend(backend: str, aero, solver: Solver | None, dtype, devices=None) -> str:
-    """``"xla"`` or ``"native"``: what ``backend`` (``"auto"`` | ``"xla"`` | ``"native"``)
-    runs for this configuration. ``"auto"`` with named ``devices`` is ``"xla"`` (the caller
-    asked for a mesh, which only the XLA path uses); otherwise
-    :func:`discus_jax.native.resolve_backend` decides."""
-    if backend == "xla" or (backend == "auto" and devices is not None):
-        return "xla"
-    from .native import resolve_backend
-
-    return resolve_backend(backend, aero, solver=solver, dtype=dtype)
+    return BatchSimulator(call, backend=chosen, dtype=dtype)

@@ -1,111 +1,127 @@
-"""Robustness F2 (eq 18) by Monte-Carlo perturbation of all 14 design variables.
+r"""Evaluation under a thrower's errors: perturb, fly, take statistics (eq 18 and its companions).
 
 For a candidate design ``x_c`` with distance ``FD_c`` and ``n`` perturbed designs
-``x_i = x_c + δ_i ⊙ h`` (``h`` = Table 1 "Ranges for MC" half-widths, ``δ_i``
-in [-1, 1]^14)::
+``x_i = x_c + δ_i ⊙ h`` (``h`` = Table 1 "Ranges for MC" half-widths, ``δ_i`` in
+[-1, 1]^14)::
 
     F2 = sqrt( Σ_i (FD_i - FD_c)^2 / (n - 1) )                        (18)
 
-the root-mean-square deviation of the perturbed distances from the candidate's
-*own* distance (not the sample standard deviation about their mean). We also
-report the mean perturbed distance and the foul fraction: the share of
-perturbed throws that land outside the sector (or do not land).
+the root-mean-square deviation of the perturbed distances from the candidate's *own*
+distance (:func:`discus_jax.objectives.f2`). Beside it: the mean perturbed distance, the
+foul fraction (perturbed throws outside the sector or not landed) and the **expected legal
+distance** ``E[FD_i 1{g1_i > 0}]`` (a foul scores 0 m), each with a standard error.
 
-Samplers for ``δ`` (``float[pop, n, 14]``):
+The one path, in three composable pieces that every caller uses (the optimizer's jitted
+evaluator, the fresh re-estimations, refine, sensitivity and the studies):
 
-* ``mc``: independent uniform draws (the seed, section 4.4);
-* ``sobol``: a scrambled Sobol' set of n points (scipy.stats.qmc) with an
-  independent Cranley-Patterson random shift per candidate (randomized QMC);
-* ``lhs``: Latin hypercube per candidate (a random permutation of the n strata
-  per variable, jittered).
+1. :func:`perturbations` — ``δ: float[pop, n, 14]`` from a sampler object
+   (:class:`MonteCarlo`, the seed's; :class:`SobolShift`, randomized QMC;
+   :class:`LatinHypercube`), optionally common to all candidates (``crn``);
+2. :func:`perturbed_designs` and a batch of flights, read as :class:`Throws`
+   (``[..., 1 + n]``: index 0 the nominal throw);
+3. :func:`robustness_stats` — :class:`Robustness`, with standard errors by a method object:
+   :class:`DeltaMethod` (analytic, the default) or :class:`Bootstrap` (resampling the n
+   throws; also gives replicates of any statistic, for paired comparisons).
 
-With common random numbers (``crn=True``) every candidate of a generation gets the
-same δ set, so differences in F2 between candidates are not sampling noise.
-Everything after the Sobol' base set is generated inside ``jit``. The samplers are
-objects (:data:`SAMPLERS` maps their names to them); :func:`check_sampler` is the one
-validation of a sampler name and n. The statistics and their standard errors are
-:func:`discus_jax.objectives.robustness_stats`.
+:func:`evaluate` composes them at host level around a batch simulator;
+:func:`make_robust_evaluator` compiles them for a backend (the optimizer's call).
+
+Delta-method standard errors, for ``n`` i.i.d. perturbations (conservative for Sobol' and
+LHS): with ``s_i = (FD_i - FD_c)^2`` and ``S = Σ s_i / (n - 1) = F2^2``,
+``Var S ≈ n Var(s) / (n - 1)^2``, so ``SE(F2) = sqrt(n Var(s)) / (2 (n - 1) F2)``; the mean
+perturbed distance and the expected legal distance ``sd / √n``; the foul fraction
+``sqrt(p (1 - p) / n)``.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import functools
 import warnings
 from collections.abc import Callable
-from typing import Any
+from typing import Any, ClassVar, NamedTuple
 
 import jax
 import jax.numpy as jnp
 import numpy as np
-from jax.core import Tracer
+from jaxtyping import Array, Bool, Float
 
 from . import aero as _aero
-from .batch import DEFAULT_CHUNK, batch_mesh, chosen_backend, compiler_options, sharded_simulate
-from .objectives import Robustness, robustness_stats
+from .batch import Auto, Backend
+from .defaults import BATCH_DTYPE, MC_SAMPLES
+from .objectives import f2 as _f2
+from .solvers import DEFAULT_SOLVER
 from .throw import DEFAULT_T_MAX, default_aero
 from .variables import MC_HALF_WIDTH, N_VARS, Conditions, InputError
 
 __all__ = [
     "SAMPLERS",
+    "Bootstrap",
+    "DeltaMethod",
     "LatinHypercube",
-    "Sampler",
     "MonteCarlo",
-    "Robustness",
     "RobustEvaluator",
+    "Robustness",
+    "Sampler",
     "SobolShift",
-    "check_sampler",
-    "get_sampler",
+    "Throws",
+    "check_samples",
+    "evaluate",
     "make_robust_evaluator",
     "perturbations",
+    "perturbed_designs",
+    "pool_robustness",
     "robustness_stats",
+    "sampler_from_name",
     "sobol_base",
 ]
 
+# ----------------------------------------------------------------------------- samplers
 
+
+@functools.lru_cache(maxsize=16)
 def sobol_base(n: int, seed: int) -> np.ndarray:
-    """Scrambled Sobol' points ``float[n, 14]`` in [0, 1) (numpy, outside jit)."""
+    """Scrambled Sobol' points ``float[n, 14]`` in [0, 1) (NumPy; computed once per (n, seed))."""
     from scipy.stats import qmc
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # n not a power of 2: balance warning
-        return qmc.Sobol(d=N_VARS, scramble=True, rng=np.random.default_rng(seed)).random(n)
+        pts = qmc.Sobol(d=N_VARS, scramble=True, rng=np.random.default_rng(seed)).random(n)
+    pts.setflags(write=False)
+    return pts
 
 
 @dataclasses.dataclass(frozen=True)
 class MonteCarlo:
     """Independent uniform draws (the seed, section 4.4)."""
 
-    name: str = "mc"
-    needs_base: bool = False
+    name: ClassVar[str] = "mc"
 
-    def unit(self, key, m: int, n: int, base, dtype):
+    def unit(self, key, m: int, n: int, dtype):
         """``float[m, n, 14]`` in [0, 1)."""
         return jax.random.uniform(key, (m, n, N_VARS), dtype)
 
 
 @dataclasses.dataclass(frozen=True)
 class SobolShift:
-    """The scrambled Sobol' set ``base`` (:func:`sobol_base`) with an independent
-    Cranley-Patterson random shift per row ``u = (base + s) mod 1`` (randomized QMC)."""
+    """The scrambled Sobol' set of n points (:func:`sobol_base` with scramble ``seed``) with an
+    independent Cranley-Patterson random shift per row, ``u = (base + s) mod 1`` (randomized QMC)."""
 
-    name: str = "sobol"
-    needs_base: bool = True
+    seed: int = 0
+    name: ClassVar[str] = "sobol"
 
-    def unit(self, key, m: int, n: int, base, dtype):
-        if base is None:
-            raise ValueError("sampler 'sobol' needs base=sobol_base(n, seed)")
+    def unit(self, key, m: int, n: int, dtype):
         shift = jax.random.uniform(key, (m, 1, N_VARS), dtype)
-        return jnp.mod(jnp.asarray(base, dtype)[None] + shift, 1.0)
+        return jnp.mod(jnp.asarray(sobol_base(int(n), int(self.seed)), dtype)[None] + shift, 1.0)
 
 
 @dataclasses.dataclass(frozen=True)
 class LatinHypercube:
     """A Latin hypercube per row: a random permutation of the n strata per variable, jittered."""
 
-    name: str = "lhs"
-    needs_base: bool = False
+    name: ClassVar[str] = "lhs"
 
-    def unit(self, key, m: int, n: int, base, dtype):
+    def unit(self, key, m: int, n: int, dtype):
         kp, ku = jax.random.split(key)
         perm_keys = jax.random.split(kp, m * N_VARS)
         strata = jax.vmap(lambda k: jax.random.permutation(k, n))(perm_keys)  # [m*14, n]
@@ -114,38 +130,254 @@ class LatinHypercube:
 
 
 Sampler = MonteCarlo | SobolShift | LatinHypercube
-#: The perturbation samplers by name (the one mapping from a name to a sampler object).
-SAMPLERS: dict[str, Sampler] = {s.name: s for s in (MonteCarlo(), SobolShift(), LatinHypercube())}
+#: The perturbation samplers by the names the command line and ``run.json`` use.
+SAMPLERS: dict[str, type[Sampler]] = {s.name: s for s in (MonteCarlo, SobolShift, LatinHypercube)}
 
 
-def get_sampler(sampler: str | Sampler) -> Sampler:
-    """The sampler object for a name in :data:`SAMPLERS` (or the object itself); InputError otherwise."""
-    if not isinstance(sampler, str):
-        return sampler
-    try:
-        return SAMPLERS[sampler]
-    except KeyError:
-        raise InputError(f"--sampler = {sampler!r}: valid values are {', '.join(SAMPLERS)}") from None
+def sampler_from_name(name: str, seed: int = 0) -> Sampler:
+    """The sampler for a name in :data:`SAMPLERS` (``seed``: the Sobol' scramble); InputError otherwise."""
+    if name not in SAMPLERS:
+        raise InputError(f"--sampler = {name!r}: valid values are {', '.join(SAMPLERS)}")
+    return SobolShift(seed=int(seed)) if name == SobolShift.name else SAMPLERS[name]()
 
 
-def check_sampler(sampler: str | Sampler, n: int) -> Sampler:
-    """The one validation of a sampler name and sample count n (InputError naming the flag)."""
-    s = get_sampler(sampler)
-    if int(n) < 2:
+def check_samples(n) -> int:
+    """The one validation of a sample count n of eq (18) (InputError naming the flag)."""
+    if isinstance(n, bool) or int(n) != n or int(n) < 2:
         raise InputError(f"--mc-samples = {n}: valid range is [2, inf) (eq 18 divides by n - 1)")
-    return s
+    return int(n)
 
 
-def perturbations(
-    key, pop: int, n: int, sampler: str | Sampler = "mc", *, crn: bool = False, base=None, dtype=jnp.float32
-):
-    """δ in [-1, 1]: ``float[pop, n, 14]`` (traceable). ``base`` is :func:`sobol_base` for ``sobol``.
-
-    With ``crn`` all ``pop`` rows share one δ set."""
-    s = get_sampler(sampler)
-    u = s.unit(key, 1 if crn else pop, n, base, dtype)
+def perturbations(key, pop: int, n: int, sampler: Sampler = MonteCarlo(), *, crn: bool = False, dtype=jnp.float32):
+    """δ in [-1, 1]: ``float[pop, n, 14]`` (traceable). With ``crn`` all ``pop`` rows share one δ set."""
+    u = sampler.unit(key, 1 if crn else pop, n, dtype)
     d = 2.0 * u - 1.0
     return jnp.broadcast_to(d, (pop, n, N_VARS))
+
+
+def perturbed_designs(x, delta, xp=jnp):
+    """``float[pop, 1 + n, 14]``: each candidate of ``x: float[pop, 14]`` (row 0) followed by its
+    perturbed designs ``x + δ ⊙ h`` (``delta: float[pop, n, 14]``). ``xp``: jax.numpy (traceable)
+    or numpy (host arrays)."""
+    half = xp.asarray(MC_HALF_WIDTH, delta.dtype)
+    return xp.concatenate([x[:, None, :], x[:, None, :] + delta * half], axis=1)
+
+
+# ----------------------------------------------------------------------------- throws and statistics
+
+
+class Throws(NamedTuple):
+    """The scores of candidates' throws, ``[..., 1 + n]``: index 0 the nominal throw, 1..n perturbed.
+
+    Attributes:
+        distance: ``D``, the distance [m] (eq 17), 0 for a throw that does not land.
+        legal: ``L = D 1{g1 > 0}`` (eq 19): a foul scores 0 m; with ``tau`` its smoothing
+            ``D S(g1 / τ)`` (S the logistic function), for gradients.
+        landed: the throw landed.
+        g1: the sector margin (eqs 19-20) [m].
+    """
+
+    distance: Array
+    legal: Array
+    landed: Array
+    g1: Array
+
+    @classmethod
+    def of(cls, flight, tau: float | None = None, xp=jnp) -> Throws:
+        """From a :class:`~discus_jax.flight.Flight` (any leading shape)."""
+        d = xp.where(flight.landed, flight.distance, 0.0)
+        if tau is None:
+            legal = xp.where(flight.g1 > 0, d, 0.0)
+        else:
+            legal = d * jax.nn.sigmoid(flight.g1 / tau)
+        return cls(d, legal, flight.landed, flight.g1)
+
+    @property
+    def n(self) -> int:
+        return self.distance.shape[-1] - 1
+
+
+class Robustness(NamedTuple):
+    """Per-candidate robustness results (``float[pop]`` each).
+
+    Attributes:
+        distance: nominal distance FD_c [m] (NaN if it does not land).
+        f2: eq (18) [m].
+        mean_distance: mean of the n perturbed distances [m] (0 for one not landed).
+        foul_fraction: share of perturbed throws outside the sector or not landed.
+        g1: nominal sector margin (eqs 19-20) [m]; > 0 inside.
+        landed: nominal throw landed (``bool[pop]``).
+        f2_se, mean_distance_se, foul_fraction_se: standard errors of the three statistics.
+        n: perturbed throws behind the statistics.
+        expected_legal: mean legal distance of the perturbed throws [m] (a foul scores 0 m).
+        expected_legal_se: its standard error.
+    """
+
+    distance: Float[Array, " pop"]
+    f2: Float[Array, " pop"]
+    mean_distance: Float[Array, " pop"]
+    foul_fraction: Float[Array, " pop"]
+    g1: Float[Array, " pop"]
+    landed: Bool[Array, " pop"]
+    f2_se: Float[Array, " pop"]
+    mean_distance_se: Float[Array, " pop"]
+    foul_fraction_se: Float[Array, " pop"]
+    n: Float[Array, " pop"]
+    expected_legal: Float[Array, " pop"]
+    expected_legal_se: Float[Array, " pop"]
+
+
+#: The statistics with a standard error, and the name of that error's field.
+ESTIMATES = {"f2": "f2_se", "mean_distance": "mean_distance_se", "foul_fraction": "foul_fraction_se"} | {
+    "expected_legal": "expected_legal_se"
+}
+
+
+def _point(t: Throws) -> dict:
+    """The point estimates of :class:`Robustness` from :class:`Throws` (traceable)."""
+    fd, fc = t.distance[..., 1:], t.distance[..., 0]
+    foul = jnp.mean((~((t.g1[..., 1:] > 0) & t.landed[..., 1:])).astype(fd.dtype), axis=-1)
+    return {
+        "f2": _f2(fc, fd),
+        "mean_distance": jnp.mean(fd, axis=-1),
+        "foul_fraction": foul,
+        "expected_legal": jnp.mean(t.legal[..., 1:], axis=-1),
+    }
+
+
+@dataclasses.dataclass(frozen=True)
+class DeltaMethod:
+    """Analytic standard errors for i.i.d. perturbations (module docstring)."""
+
+    def standard_errors(self, t: Throws, point: dict) -> dict:
+        n = t.n
+        fd, fc = t.distance[..., 1:], t.distance[..., 0]
+        s = (fd - fc[..., None]) ** 2
+        f2, foul = point["f2"], point["foul_fraction"]
+        var_s = jnp.var(s, axis=-1, ddof=1)
+        return {
+            "f2_se": jnp.where(f2 > 0, jnp.sqrt(n * var_s) / (2.0 * (n - 1) * jnp.where(f2 > 0, f2, 1.0)), 0.0),
+            "mean_distance_se": jnp.std(fd, axis=-1, ddof=1) / jnp.sqrt(n),
+            "foul_fraction_se": jnp.sqrt(foul * (1.0 - foul) / n),
+            "expected_legal_se": jnp.std(t.legal[..., 1:], axis=-1, ddof=1) / jnp.sqrt(n),
+        }
+
+
+@dataclasses.dataclass(frozen=True)
+class Bootstrap:
+    """Standard errors as the spread of ``n_boot`` resamples (with replacement) of the n perturbed
+    throws; the same resamples for every candidate (``seed``), so differences between candidates
+    evaluated on common perturbations are paired (:meth:`replicates`)."""
+
+    n_boot: int = 1000
+    seed: int = 0
+
+    def indices(self, n: int) -> np.ndarray:
+        """``int[n_boot, n]``: the resampled perturbed throws (1-based positions in :class:`Throws`)."""
+        return 1 + np.random.default_rng(self.seed).integers(0, n, size=(self.n_boot, n))
+
+    def replicates(self, statistic: Callable[[Throws], Any], t: Throws, batch_size: int = 16):
+        """``statistic`` of every resample of ``t`` (the nominal throw kept at index 0): a pytree with
+        a leading ``n_boot`` axis, computed ``batch_size`` resamples at a time."""
+        idx = jnp.asarray(self.indices(t.n))
+        full = jnp.concatenate([jnp.zeros((self.n_boot, 1), idx.dtype), idx], axis=1)
+
+        def one(ix):
+            return statistic(jax.tree_util.tree_map(lambda a: jnp.take(a, ix, axis=-1), t))
+
+        return jax.lax.map(one, full, batch_size=batch_size)
+
+    def standard_errors(self, t: Throws, point: dict) -> dict:
+        reps = self.replicates(_point, t)
+        return {ESTIMATES[k]: jnp.std(v, axis=0, ddof=1) for k, v in reps.items()}
+
+
+StandardErrors = DeltaMethod | Bootstrap
+
+
+def robustness_stats(t: Throws, se: StandardErrors = DeltaMethod(), *, nominal_distance=None) -> Robustness:
+    """Eq (18), its companions and their standard errors (``se``) from :class:`Throws` ``[pop, 1 + n]``.
+
+    A perturbed throw that does not land counts as distance 0 in eq (18) and as a foul.
+    ``nominal_distance`` (default: the flights' own, NaN where not landed) is reported as
+    :attr:`Robustness.distance`."""
+    point = _point(t)
+    errors = se.standard_errors(t, point)
+    nominal = jnp.where(t.landed[..., 0], t.distance[..., 0], jnp.nan) if nominal_distance is None else nominal_distance
+    return Robustness(
+        distance=nominal,
+        g1=t.g1[..., 0],
+        landed=t.landed[..., 0],
+        n=jnp.full(point["f2"].shape, t.n, point["f2"].dtype),
+        **point,
+        **errors,
+    )
+
+
+def pool_robustness(a: Robustness, b: Robustness) -> Robustness:
+    """The statistics of the union of the perturbation sets behind ``a`` and ``b`` (same candidates).
+
+    With sample counts ``n_a, n_b`` and ``n = n_a + n_b``: ``F2^2 = ((n_a - 1) F2_a^2 + (n_b - 1) F2_b^2) / (n - 1)``
+    (eq 18 over the union); the means and the foul fraction are count-weighted. The standard errors
+    are combined as for independent estimates of one quantity weighted by their counts,
+    ``SE = sqrt(w_a^2 SE_a^2 + w_b^2 SE_b^2)`` with ``w = n_x / n``. The nominal fields come from ``b``.
+    """
+    n = a.n + b.n
+    wa, wb = a.n / n, b.n / n
+    f2 = jnp.sqrt(((a.n - 1) * a.f2**2 + (b.n - 1) * b.f2**2) / (n - 1))
+
+    def comb(sa, sb):
+        return jnp.sqrt((wa * sa) ** 2 + (wb * sb) ** 2)
+
+    return b._replace(
+        f2=f2,
+        mean_distance=wa * a.mean_distance + wb * b.mean_distance,
+        foul_fraction=wa * a.foul_fraction + wb * b.foul_fraction,
+        expected_legal=wa * a.expected_legal + wb * b.expected_legal,
+        f2_se=comb(a.f2_se, b.f2_se),
+        mean_distance_se=comb(a.mean_distance_se, b.mean_distance_se),
+        foul_fraction_se=comb(a.foul_fraction_se, b.foul_fraction_se),
+        expected_legal_se=comb(a.expected_legal_se, b.expected_legal_se),
+        n=n,
+    )
+
+
+# ----------------------------------------------------------------------------- host level
+
+
+def fly(X, simulator: Callable, key, n: int, *, sampler: Sampler = MonteCarlo(), crn: bool = False, tau=None):
+    """:class:`Throws` ``[pop, 1 + n]`` (NumPy) of designs ``X: float[pop, 14]`` and ``n`` perturbations
+    of each, flown by ``simulator`` (``X float[B, 14] -> Flight``, e.g.
+    :func:`~discus_jax.batch.make_batch_simulator`), δ drawn in the simulator's precision."""
+    X = np.atleast_2d(np.asarray(X, dtype=float))
+    pop = X.shape[0]
+    n = check_samples(n)
+    dtype = getattr(simulator, "dtype", np.dtype(BATCH_DTYPE))
+    delta = np.asarray(perturbations(key, pop, n, sampler, crn=crn, dtype=dtype), float)
+    allx = perturbed_designs(X, delta, np).reshape(pop * (1 + n), N_VARS)
+    fl = simulator(allx)
+    fl = jax.tree_util.tree_map(lambda a: np.asarray(a).reshape(pop, 1 + n), fl._replace(trajectory=None))
+    return Throws.of(fl._replace(distance=fl.distance.astype(float), g1=fl.g1.astype(float)), tau, np)
+
+
+def evaluate(
+    X,
+    simulator: Callable,
+    key,
+    n: int,
+    *,
+    sampler: Sampler = MonteCarlo(),
+    crn: bool = False,
+    se: StandardErrors = DeltaMethod(),
+) -> Robustness:
+    """:class:`Robustness` (NumPy) of designs ``X: float[pop, 14]`` (Table 1 units) on ``n`` perturbed
+    throws each: :func:`fly`, then :func:`robustness_stats` with ``se``."""
+    t = fly(X, simulator, key, n, sampler=sampler, crn=crn)
+    rob = robustness_stats(jax.tree_util.tree_map(jnp.asarray, t), se)
+    return jax.tree_util.tree_map(np.asarray, rob)
+
+
+# ----------------------------------------------------------------------------- compiled (the optimizer's)
 
 
 @dataclasses.dataclass(eq=False)
@@ -153,115 +385,73 @@ class RobustEvaluator:
     """What :func:`make_robust_evaluator` returns: ``evaluate(X: float[pop, 14], key) -> Robustness``.
 
     Attributes:
-        fn: the call itself (jitted, with the mesh's compile options).
-        n_devices: devices of the mesh the trajectories are split over (1 on the native
-            kernel, which splits them over threads).
-        backend: ``"xla"`` or ``"native"``, what the call runs.
-        traced: the same computation for a call inside another ``jax.jit`` trace (compile
-            options belong to the outermost jit only), or None to use ``fn`` there too.
+        fn: the compiled call (:meth:`discus_jax.batch.Backend.compile`).
+        backend: the resolved backend it runs on.
+        n: perturbed throws per candidate.
     """
 
     fn: Callable[[Any, Any], Robustness]
-    n_devices: int
-    traced: Callable[[Any, Any], Robustness] | None = None
-    backend: str = "xla"
+    backend: Backend
+    n: int
+
+    @property
+    def n_devices(self) -> int:
+        return self.backend.n_devices
 
     def __call__(self, x, key) -> Robustness:
-        if self.traced is not None and any(isinstance(a, Tracer) for a in (x, key)):
-            return self.traced(x, key)
         return self.fn(x, key)
+
+    def batched(self, X, key, batch: int) -> Robustness:
+        """The rows of ``X: float[m, 14]`` in calls of ``batch`` rows (one compiled shape; the last
+        padded), call ``b`` with key ``fold_in(key, b)``; NumPy arrays of the ``m`` rows."""
+        X = np.asarray(X)
+        m = len(X)
+        if m == 0:
+            raise ValueError("RobustEvaluator.batched: no rows")
+        pad = (-m) % batch
+        Xp = np.concatenate([X, np.repeat(X[:1], pad, axis=0)]) if pad else X
+        parts = [
+            jax.tree_util.tree_map(np.asarray, self(Xp[b * batch : (b + 1) * batch], jax.random.fold_in(key, b)))
+            for b in range(len(Xp) // batch)
+        ]
+        return jax.tree_util.tree_map(lambda *a: np.concatenate(a)[:m], *parts)
 
 
 def make_robust_evaluator(
     conditions: Conditions = Conditions(),
     aero: _aero.AeroModel | None = None,
     *,
-    n: int = 50,
-    sampler: str = "mc",
+    n: int = MC_SAMPLES,
+    sampler: Sampler = MonteCarlo(),
     crn: bool = False,
-    sobol_seed: int = 0,
     solver=None,
     t_max: float = DEFAULT_T_MAX,
-    devices=None,
-    chunk: int = DEFAULT_CHUNK,
-    dtype=jnp.float32,
-    backend: str = "auto",
+    dtype=BATCH_DTYPE,
+    backend: Backend = Auto(),
 ) -> RobustEvaluator:
-    """A jitted ``(X: float[pop, 14], key) -> Robustness`` (a :class:`RobustEvaluator`, attribute ``n_devices``).
+    """A compiled ``(X: float[pop, 14], key) -> Robustness``: the population and its ``pop × n``
+    perturbed designs in one call, ``pop × (1 + n)`` trajectories on ``backend`` (default
+    :class:`~discus_jax.batch.Auto`; ``XLA()`` is the accelerator and multi-host path and the one
+    ``jax.grad`` differentiates), statistics by :func:`robustness_stats` (delta method).
 
-    The population and its ``pop × n`` perturbed designs go through one jitted
-    call: ``pop × (1 + n)`` trajectories, through the native CPU kernel (``backend``
-    ``"native"``, or the default ``"auto"`` on a single-process CPU host where it builds
-    and supports the model and no ``devices`` are named;
-    :func:`discus_jax.native.resolve_backend`) or sharded over the devices' mesh
-    (``"xla"``: the accelerator and multi-host path, and the one ``jax.grad`` can
-    differentiate; the native kernel is a callback without derivatives).
-
-    Multi-host (after ``jax.distributed.initialize``): every process calls it with
-    the same ``X`` and key; the trajectories are split over all hosts' devices and
-    each process gets the whole, identical result as NumPy arrays, so the
-    optimizer's other (local) steps stay in lockstep across processes.
+    Multi-host (after ``jax.distributed.initialize``, :class:`~discus_jax.batch.XLA`): every
+    process calls it with the same ``X`` and key and gets the whole, identical result as NumPy
+    arrays, so the optimizer's other (local) steps stay in lockstep across processes.
     """
-    smp = check_sampler(sampler, n)
+    n = check_samples(n)
     if aero is None:
         aero = default_aero()
-    backend = chosen_backend(backend, aero, solver, dtype, devices)
-    mesh = batch_mesh(devices)
-    base = sobol_base(n, sobol_seed) if smp.needs_base else None
-    half = jnp.asarray(MC_HALF_WIDTH, dtype)
+    solver = (DEFAULT_SOLVER if solver is None else solver).check()
+    dtype = np.dtype(dtype)
+    chosen = backend.resolve(aero, solver, dtype)
 
     def evaluate_fn(x, key) -> Robustness:
         x = jnp.asarray(x, dtype)
         pop = x.shape[0]
-        delta = perturbations(key, pop, n, smp, crn=crn, base=base, dtype=dtype)
-        xp = x[:, None, :] + delta * half
-        allx = jnp.concatenate([x[:, None, :], xp], axis=1).reshape(pop * (1 + n), N_VARS)
-        fl = sharded_simulate(
-            allx, conditions, aero, mesh=mesh, chunk=chunk, solver=solver, t_max=t_max, backend=backend
-        )
+        delta = perturbations(key, pop, n, sampler, crn=crn, dtype=dtype)
+        allx = perturbed_designs(x, delta).reshape(pop * (1 + n), N_VARS)
+        fl = chosen.flights(allx, conditions, aero, solver=solver, t_max=t_max)
         fl = jax.tree_util.tree_map(lambda a: a.reshape(pop, 1 + n), fl)
-        return robustness_stats(
-            fl.distance[:, 0], fl.landed[:, 0], fl.g1[:, 0], fl.distance[:, 1:], fl.landed[:, 1:], fl.in_sector[:, 1:]
-        )
+        return robustness_stats(Throws.of(fl), nominal_distance=fl.distance[:, 0])
 
-    if jax.process_count() == 1:
-        return RobustEvaluator(
-            jax.jit(evaluate_fn, compiler_options=compiler_options(mesh)),
-            n_devices=1 if backend == "native" else mesh.devices.size,
-            traced=jax.jit(evaluate_fn),
-            backend=backend,
-        )
-
-    from jax.sharding import NamedSharding, PartitionSpec
-
-    replicated = NamedSharding(mesh, PartitionSpec())
-    global_eval = jax.jit(
-        lambda x, kd: evaluate_fn(x, jax.random.wrap_key_data(kd)),
-        in_shardings=(replicated, replicated),
-        out_shardings=replicated,
-        compiler_options=compiler_options(mesh),
-    )
-
-    def evaluate_multiprocess(x, key) -> Robustness:
-        # Host inputs are identical on every process, hence valid as replicated global inputs.
-        out = global_eval(np.asarray(x, dtype), np.asarray(jax.random.key_data(key)))
-        return jax.tree_util.tree_map(lambda a: jnp.asarray(np.asarray(a.addressable_data(0))), out)
-
-    return RobustEvaluator(evaluate_multiprocess, n_devices=mesh.devices.size)
-
-
-def evaluate_batched(evaluate, X, key, batch: int) -> Robustness:
-    """``evaluate`` (a :func:`make_robust_evaluator` result) on the rows of ``X`` (``float[m, 14]``) in
-    batches of ``batch`` rows (one compiled shape; the last batch padded), batch ``b`` with key
-    ``fold_in(key, b)``. Returns the :class:`Robustness` of the ``m`` rows as NumPy arrays."""
-    X = np.asarray(X)
-    m = len(X)
-    if m == 0:
-        raise ValueError("evaluate_batched: no rows")
-    pad = (-m) % batch
-    Xp = np.concatenate([X, np.repeat(X[:1], pad, axis=0)]) if pad else X
-    parts = [
-        jax.tree_util.tree_map(np.asarray, evaluate(Xp[b * batch : (b + 1) * batch], jax.random.fold_in(key, b)))
-        for b in range(len(Xp) // batch)
-    ]
-    return jax.tree_util.tree_map(lambda *a: np.concatenate(a)[:m], *parts)
+    return RobustEvaluator(chosen.compile(evaluate_fn), backend=chosen, n=n)

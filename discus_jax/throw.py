@@ -1,13 +1,13 @@
 """One throw: :func:`throw_program` builds its integrator from the design, :func:`simulate` runs it.
 
 A :class:`ThrowProgram` holds the throw's release state and closures for one step,
-the landed / step-bound test and the outputs; a loop (``lax.scan`` or
-``lax.while_loop``) drives it:
+the landed / step-bound test and the outputs; a loop object drives it (``loop=``, as
+diffrax's ``adjoint=`` chooses how a solve is differentiated):
 
-* ``"scan"``: a fixed number of steps (the solver's static bound) with ``lax.cond``
+* :class:`Scan`: a fixed number of steps (the solver's static bound) with ``lax.cond``
   skipping the rest once landed; reverse-mode differentiable (``jax.grad``) and able
   to record the trajectory;
-* ``"while"``: ``lax.while_loop`` stopping at landing; forward-mode differentiable;
+* :class:`While`: ``lax.while_loop`` stopping at landing; forward-mode differentiable;
   the fast choice for vmapped batches.
 
 Ground contact inside the last step is located by :func:`~discus_jax.contact.hermite_ground_contact`
@@ -21,9 +21,11 @@ step ends), the first with the old coefficients and the second with the new.
 units; jit, vmap, grad and sharding are applied by the caller.
 """
 
+import abc
+import dataclasses
 import functools
 from collections.abc import Callable
-from typing import NamedTuple
+from typing import ClassVar, NamedTuple
 
 import jax
 import jax.numpy as jnp
@@ -31,6 +33,7 @@ from jaxtyping import Array, Bool, Float, Int
 
 from . import aero as _aero
 from .contact import hermite_ground_contact
+from .defaults import T_MAX
 from .dynamics import FlightParams, InertialState, flight_params
 from .flight import Flight, Trajectory, landing_outputs
 from .solvers import DEFAULT_SOLVER, Solver
@@ -38,7 +41,9 @@ from .variables import Conditions, to_si
 
 __all__ = [
     "DEFAULT_T_MAX",
-    "LOOPS",
+    "Loop",
+    "Scan",
+    "While",
     "Carry",
     "ThrowProgram",
     "default_aero",
@@ -48,8 +53,8 @@ __all__ = [
     "simulate",
 ]
 
-DEFAULT_T_MAX = 12.0
-LOOPS = ("scan", "while")
+#: The flight-time bound of a throw [s] (:data:`discus_jax.defaults.T_MAX`).
+DEFAULT_T_MAX = T_MAX
 
 #: A solver's state: ``float[13]`` (:class:`~discus_jax.solvers.BodyRK4`) or
 #: :class:`~discus_jax.dynamics.InertialState` (:class:`~discus_jax.solvers.InertialLawsonRK4`).
@@ -278,6 +283,51 @@ def _threshold_crossing(ap, a0, a1, thr, quadratic):
     return jnp.where(s <= 1, s, chord), graze
 
 
+class Loop(abc.ABC):
+    """How a :class:`ThrowProgram` is driven from release to landing (``simulate(..., loop=)``)."""
+
+    #: Whether the loop can return the sampled :class:`~discus_jax.flight.Trajectory`.
+    records: ClassVar[bool] = False
+
+    @abc.abstractmethod
+    def run(self, program: ThrowProgram, record: bool = False) -> Flight:
+        """The :class:`~discus_jax.flight.Flight` of ``program`` (traceable)."""
+
+
+@dataclasses.dataclass(frozen=True)
+class Scan(Loop):
+    """``lax.scan`` over the solver's static step bound, ``lax.cond`` skipping the steps after
+    landing: reverse-mode differentiable (``jax.grad``) and able to record the trajectory."""
+
+    records: ClassVar[bool] = True
+
+    def run(self, program: ThrowProgram, record: bool = False) -> Flight:
+        pr = program
+
+        def body(c, _):
+            live = pr.live(c)
+            c = jax.lax.cond(live, pr.advance, lambda c: c, c)
+            return c, ((pr.flat(c.y), live & ~c.landed) if record else None)
+
+        c, rec = jax.lax.scan(body, pr.c0, None, length=pr.n_steps)
+        traj = None
+        if record:
+            assert rec is not None
+            ys = jnp.concatenate([pr.flat(pr.c0.y)[None], rec[0]], axis=0)
+            valid = jnp.concatenate([jnp.array([True]), rec[1]])
+            traj = Trajectory(t=jnp.arange(pr.n_steps + 1, dtype=ys.dtype) * pr.h, y=ys, valid=valid)
+        return pr.finish(c, traj)
+
+
+@dataclasses.dataclass(frozen=True)
+class While(Loop):
+    """``lax.while_loop`` stopping at landing (or the step bound): the fast choice for vmapped
+    batches; forward-mode differentiable (``jax.jvp``, ``jax.jacfwd``), not reverse."""
+
+    def run(self, program: ThrowProgram, record: bool = False) -> Flight:
+        return program.finish(jax.lax.while_loop(program.live, program.advance, program.c0))
+
+
 def simulate(
     x,
     conditions: Conditions = Conditions(),
@@ -285,7 +335,7 @@ def simulate(
     *,
     solver: Solver | None = None,
     t_max: float = DEFAULT_T_MAX,
-    loop: str = "scan",
+    loop: Loop = Scan(),
     record: bool = False,
 ) -> Flight:
     """Simulate one throw.
@@ -298,30 +348,15 @@ def simulate(
         solver: :class:`~discus_jax.solvers.InertialLawsonRK4` (default, per-throw step)
             or :class:`~discus_jax.solvers.BodyRK4` (static).
         t_max: give up after this flight time [s] (static).
-        loop: ``"scan"`` (reverse-differentiable, records) or ``"while"`` (early exit).
-        record: return the sampled :class:`~discus_jax.flight.Trajectory` (scan only).
+        loop: :class:`Scan` (default: reverse-differentiable, records) or :class:`While`
+            (early exit).
+        record: return the sampled :class:`~discus_jax.flight.Trajectory` (a loop that records).
 
     Returns:
         :class:`~discus_jax.flight.Flight`.
     """
-    if loop not in LOOPS:
-        raise ValueError(f"loop = {loop!r}: valid values are 'scan', 'while'")
-    if record and loop != "scan":
-        raise ValueError("record=True needs loop='scan'")
-    pr = throw_program(x, conditions, aero, solver=solver, t_max=t_max)
-    if loop == "while":
-        return pr.finish(jax.lax.while_loop(pr.live, pr.advance, pr.c0))
-
-    def body(c, _):
-        live = pr.live(c)
-        c = jax.lax.cond(live, pr.advance, lambda c: c, c)
-        return c, ((pr.flat(c.y), live & ~c.landed) if record else None)
-
-    c, rec = jax.lax.scan(body, pr.c0, None, length=pr.n_steps)
-    traj = None
-    if record:
-        assert rec is not None
-        ys = jnp.concatenate([pr.flat(pr.c0.y)[None], rec[0]], axis=0)
-        valid = jnp.concatenate([jnp.array([True]), rec[1]])
-        traj = Trajectory(t=jnp.arange(pr.n_steps + 1, dtype=ys.dtype) * pr.h, y=ys, valid=valid)
-    return pr.finish(c, traj)
+    if not isinstance(loop, Loop):
+        raise ValueError(f"loop = {loop!r}: expected a loop object, Scan() or While()")
+    if record and not loop.records:
+        raise ValueError(f"record=True needs a loop that records (Scan()), not {loop!r}")
+    return loop.run(throw_program(x, conditions, aero, solver=solver, t_max=t_max), record)

@@ -42,7 +42,7 @@ def main(argv=None) -> int:
     args.argv = argv
     import jax
 
-    from ..batch import use_cpu_devices
+    from ..sharding import use_cpu_devices
 
     use_cpu_devices(query=False)  # one XLA CPU device per core; the backend starts later
     jax.config.update("jax_enable_x64", True)

@@ -20,7 +20,9 @@ _SIZES = ("d_fca", "r_mr", "thk", "w")
 
 def register(sub):
     a = sub.add_parser(
-        "aero", help="interpolated aerodynamic coefficients", description="Print CD, CL, CM for a discus geometry."
+        "aero",
+        help="interpolated aerodynamic coefficients",
+        description="Print CD, CL, CM for a discus geometry. " + F.precision("aero"),
     )
     ss = V.SWEET_SPOT
     for name in _SIZES:

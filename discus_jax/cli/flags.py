@@ -8,10 +8,10 @@ group         flags                    library object
 ============  =======================  ==============================================
 design        ``--gamma`` .. ``--w``   ``float[14]`` design, Table 1 units
               (``--from FILE --row K``)
-refinement    ``--objective`` ...      :mod:`discus_jax.refine` objective, optimizer
 conditions    ``--speed`` .. ``--il``  :class:`~discus_jax.variables.Conditions`
 aero          ``--aero-table`` ...     :class:`~discus_jax.aero.AeroModel`
 integrator    ``--formulation`` ...    the integrator keywords of ``simulate``
+backend       ``--backend``            :class:`~discus_jax.batch.Backend` object
 distributed   ``--coordinator`` ...    ``jax.distributed.initialize``
 outputs       ``--json/--plot/--out``  :class:`~discus_jax.cli.outputs.Outputs`
 ============  =======================  ==============================================
@@ -26,19 +26,20 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import csv
-import json
 import math
 from pathlib import Path
 from typing import NamedTuple
 
 import numpy as np
 
+from .. import defaults
 from .. import variables as V
 from ..aero import DEFAULT_INTERPOLANT, INTERPOLANTS, interpolant_name
+from ..batch import BACKENDS, Backend, backend_from_name
 from ..solvers import FORMULATIONS, BodyRK4, Solver, solver_from_spec
 from ..throw import DEFAULT_T_MAX, check_t_max
 from ..variables import InputError
+from .designs import design_from_file, designs_from_csv
 
 __all__ = [
     "number",
@@ -54,6 +55,8 @@ __all__ = [
     "add_aero_flags",
     "add_integrator_flags",
     "add_backend_flag",
+    "backend_from_args",
+    "precision",
     "add_distributed_flags",
     "add_output_flags",
     "design_from_args",
@@ -63,10 +66,6 @@ __all__ = [
     "Integrator",
     "batch_simulator",
     "describe_integrator",
-    "OBJECTIVES",
-    "OPTIMIZERS",
-    "objective_from_args",
-    "optimizer_from_args",
     "start_distributed",
     "library_error",
 ]
@@ -178,117 +177,6 @@ def design_from_args(args) -> np.ndarray:
     given = given_flags(getattr(args, "argv", None))
     keep = {v.name: float(getattr(args, v.name)) for v in V.VARIABLES if v.flag in given}
     return design_from_file(path, keep, row=row)
-
-
-def _column_name(header: str) -> str | None:
-    """The variable a ``pareto.csv`` column holds: its name, flag spelling, or either plus ``_unit``."""
-    parts = header.strip().split("_")
-    for k in range(len(parts), 0, -1):  # longest prefix first: r_mr_mm is r_mr, not r
-        with contextlib.suppress(KeyError):
-            return V.NAMES[V.index("_".join(parts[:k]))]
-    return None
-
-
-def designs_from_csv(path: Path, flag: str = "--from") -> tuple[np.ndarray, list[dict[str, str]]]:
-    """All rows of a ``pareto.csv``: ``(X float[K, 14] (Table 1 units), the rows as {column: text})``.
-
-    Columns are the variables' names or flag spellings, optionally with a unit suffix
-    (``gamma_deg``, ``i_t_kgm2``); other columns are kept in the rows. Errors name the
-    file, the row (0 = first data row) and the column.
-    """
-    path = Path(path)
-    try:
-        text = path.read_text()
-    except (OSError, ValueError) as e:  # UnicodeDecodeError is a ValueError
-        raise InputError(f"{flag} = {path}: cannot read it ({getattr(e, 'strerror', None) or e})") from None
-    rows = [r for r in csv.reader(text.splitlines()) if any(c.strip() for c in r)]
-    if not rows:
-        raise InputError(f"{flag} = {path}: empty (a pareto.csv header and data rows expected)")
-    head = [h.strip() for h in rows[0]]
-    cols: dict[str, int] = {}
-    for j, h in enumerate(head):
-        name = _column_name(h)
-        if name is None:
-            continue
-        if name in cols:
-            raise InputError(f"{flag} = {path}: columns {head[cols[name]]!r} and {h!r} both give {name}")
-        cols[name] = j
-    for name in V.NAMES:
-        if name not in cols:
-            raise InputError(f"{flag} = {path}: no column for {name!r} (pareto.csv columns expected)")
-    if len(rows) < 2:
-        raise InputError(f"{flag} = {path}: no data rows")
-    X = np.empty((len(rows) - 1, V.N_VARS))
-    for k, r in enumerate(rows[1:]):
-        for i, name in enumerate(V.NAMES):
-            j = cols[name]
-            cell = r[j] if j < len(r) else ""
-            try:
-                X[k, i] = float(cell)
-            except ValueError:
-                raise InputError(f"{flag} = {path}: row {k}, column {head[j]!r} = {cell!r} is not a number") from None
-        try:
-            V.validate_design(X[k])
-        except InputError as e:
-            raise InputError(f"{flag} = {path}: row {k}: {e}") from None
-    return X, [dict(zip(head, r)) for r in rows[1:]]
-
-
-def design_from_file(path: Path, keep: dict[str, float] | None = None, *, row: int | None = None) -> np.ndarray:
-    """The design (Table 1 units, ``float[14]``) in ``sweet_spot.json`` (its ``"design"`` object), a flat
-    JSON object, or row ``row`` (0 = first data row, default 0) of a ``pareto.csv``.
-
-    JSON keys and CSV columns are the variables' names or their flags' spellings (``i_t``
-    or ``it``). ``keep`` maps names to values that replace the file's (explicit flags);
-    a JSON file may then lack those. Errors name the file and the key (or row and column).
-    """
-    keep = keep or {}
-    path = Path(path)
-    if path.suffix.lower() == ".csv":
-        X, _ = designs_from_csv(path)
-        k = 0 if row is None else int(row)
-        if not (0 <= k < len(X)):
-            raise InputError(f"--row = {k}: valid range is [0, {len(X) - 1}] ({path} has {len(X)} rows)")
-        x = X[k].copy()
-        for name, value in keep.items():
-            x[V.index(name)] = value
-        return V.validate_design(x, flags=True)
-    if row is not None:
-        raise InputError(f"--row = {row}: only with a pareto.csv --from file, not {path.name}")
-    try:
-        d = json.loads(path.read_text())
-    except (OSError, ValueError) as e:  # UnicodeDecodeError and JSONDecodeError are ValueErrors
-        raise InputError(f"--from = {path}: cannot read a JSON design from it ({e})") from None
-    design = d.get("design", d) if isinstance(d, dict) else None
-    if not isinstance(design, dict):
-        raise InputError(f"--from = {path}: expected a JSON object of the 14 variables (or sweet_spot.json)")
-    found: dict[str, tuple[str, object]] = {}
-    for key, value in design.items():
-        try:
-            name = V.NAMES[V.index(str(key))]
-        except KeyError:
-            continue  # other fields of the file (distance_m, units...)
-        if name in found:
-            raise InputError(f"--from = {path}: keys {found[name][0]!r} and {key!r} both give {name}")
-        found[name] = (str(key), value)
-    x = np.empty(V.N_VARS)
-    for i, name in enumerate(V.NAMES):
-        if name in keep:
-            x[i] = keep[name]
-            continue
-        if name not in found:
-            raise InputError(f"--from = {path}: key {name!r} missing (the file must give all 14 variables)")
-        key, value = found[name]
-        try:
-            x[i] = float(value)  # pyright: ignore[reportArgumentType]
-        except (TypeError, ValueError):
-            raise InputError(f"--from = {path}: key {key!r} = {value!r} is not a number") from None
-    from_file = np.where([n in keep for n in V.NAMES], V.SWEET_SPOT, x)
-    try:
-        V.validate_design(from_file)  # the file's values, named by key
-    except InputError as e:
-        raise InputError(f"--from = {path}: key {e}") from None
-    return V.validate_design(x, flags=True)  # with the flags' values
 
 
 # ----------------------------------------------------------------------------- conditions
@@ -455,69 +343,44 @@ def integrator_from_args(args) -> Integrator:
 
 
 def add_backend_flag(p: argparse.ArgumentParser):
-    """``--backend`` of the batch paths (:func:`discus_jax.native.resolve_backend`)."""
-    from ..native import BACKENDS
-
+    """``--backend`` of the batch paths (:data:`discus_jax.batch.BACKENDS`)."""
     p.add_argument(
         "--backend",
-        choices=BACKENDS,
+        choices=tuple(BACKENDS),
         default="auto",
         help="xla, native (the C kernel on the CPU) or auto (native where it builds and supports the model; default)",
     )
 
 
-def batch_simulator(integ: Integrator, conditions: V.Conditions, model, backend: str = "auto"):
+def backend_from_args(args, *, devices=None, chunk: int = defaults.CHUNK) -> Backend:
+    """``--backend`` (absent: auto) -> the :class:`~discus_jax.batch.Backend` object; ``devices`` and
+    ``chunk`` set its XLA path (named ``devices`` make ``auto`` the XLA path: they only exist there)."""
+    from ..batch import XLA, Auto
+
+    name = getattr(args, "backend", "auto")
+    with library_error("--chunk", chunk):
+        xla = XLA(devices=devices, chunk=chunk)
+    if name == XLA.name or (name == Auto.name and devices is not None):
+        return xla
+    return Auto(xla=xla) if name == Auto.name else backend_from_name(name)
+
+
+def precision(command: str) -> str:
+    """The precision ``command`` runs in (:data:`discus_jax.defaults.COMMAND_PRECISION`), for ``--help``."""
+    return f"Runs in {defaults.COMMAND_PRECISION[command]}."
+
+
+def batch_simulator(integ: Integrator, conditions: V.Conditions, model, backend: Backend | None = None):
     """The float64 batch simulator ``X float[B, 14] -> Flight`` of :func:`integrator_from_args`'s settings."""
-    import jax.numpy as jnp
+    from ..batch import Auto, make_batch_simulator
 
-    from ..batch import make_batch_simulator
-
-    return make_batch_simulator(conditions, model, dtype=jnp.float64, backend=backend, **integ.kwargs)
+    return make_batch_simulator(conditions, model, dtype="float64", backend=backend or Auto(), **integ.kwargs)
 
 
 def describe_integrator(integ: Integrator) -> str:
     """``inertial RK4 dt auto`` / ``body RK4 dt 2 ms``: :func:`integrator_from_args`'s settings in words."""
     dt = integ.dt
     return f"{integ.formulation} RK4 dt {'auto' if dt == 'auto' else f'{float(dt) * 1e3:g} ms'}"
-
-
-# ----------------------------------------------------------------------------- refinement
-
-
-def _objectives():
-    from .. import refine as R
-
-    return {
-        "distance": lambda lam: R.Distance(),
-        "expected-legal": lambda lam: R.ExpectedLegal(),
-        "robust": lambda lam: R.Robust(lam=float(lam)),
-    }
-
-
-#: ``--objective`` values (:mod:`discus_jax.refine` objectives).
-OBJECTIVES = ("distance", "expected-legal", "robust")
-#: ``--optimizer`` values (:class:`discus_jax.refine.Adam`, :class:`discus_jax.refine.LBFGS`).
-OPTIMIZERS = ("adam", "lbfgs")
-
-
-def objective_from_args(args):
-    """``--objective`` (and ``--lambda`` for ``robust``) -> a :mod:`discus_jax.refine` objective."""
-    if args.lam is not None and args.objective != "robust":
-        raise InputError(f"--lambda = {args.lam:g}: only with --objective robust")
-    if args.objective == "robust" and args.lam is None:
-        raise InputError("--lambda = (missing): --objective robust needs the weight λ of F2 (valid range [0, inf))")
-    return _objectives()[args.objective](args.lam)
-
-
-def optimizer_from_args(args):
-    """``--optimizer`` (``--lr``, ``--clip`` for Adam) -> :class:`~discus_jax.refine.Adam` or ``LBFGS``."""
-    from .. import refine as R
-
-    make = {
-        "adam": lambda: R.Adam(learning_rate=float(args.lr), clip_norm=float(args.clip)),
-        "lbfgs": lambda: R.LBFGS(),
-    }
-    return make[args.optimizer]()
 
 
 # ----------------------------------------------------------------------------- distributed
@@ -546,7 +409,7 @@ def start_distributed(args) -> None:
         raise InputError(f"--num-processes = {args.num_processes}: valid range is [1, inf)")
     if not (0 <= args.process_id < args.num_processes):
         raise InputError(f"--process-id = {args.process_id}: valid range is [0, {args.num_processes - 1}]")
-    from ..batch import init_distributed
+    from ..sharding import init_distributed
 
     init_distributed(coordinator_address=args.coordinator, num_processes=args.num_processes, process_id=args.process_id)
 

@@ -6,6 +6,7 @@ import dataclasses
 import math
 from pathlib import Path
 
+from .. import defaults
 from .. import variables as V
 from ..robustness import SAMPLERS
 from ..variables import InputError
@@ -60,7 +61,7 @@ def _same(a, b) -> bool:
 
 
 def _config_from_args(args):
-    from ..optimize.config import PRESETS, AeroSpec, OptimizeConfig
+    from ..optimization.config import PRESETS, AeroSpec, OptimizeConfig
 
     base = dict(PRESETS[args.preset]) if args.preset else {}
     pick = lambda name, default: getattr(args, name) if getattr(args, name) is not None else base.get(name, default)  # noqa: E731
@@ -95,8 +96,8 @@ def _config_from_args(args):
 
 
 def run(args) -> int:
-    from ..optimize.checkpoint import has_checkpoint, prepare_out_dir, read_run_config
-    from ..optimize.runner import planned_trajectories, run_optimization
+    from ..optimization.checkpoint import has_checkpoint, prepare_out_dir, read_run_config
+    from ..optimization.runner import planned_trajectories, run_optimization
 
     if args.resume is not None and args.out is not None:
         raise InputError(
@@ -176,14 +177,15 @@ def run(args) -> int:
 
 
 def register(sub):
-    from ..optimize.algorithms import ALGORITHMS
-    from ..optimize.config import PRESETS
+    from ..optimization.config import PRESETS
+    from ..search import ALGORITHMS
 
     p = sub.add_parser(
         "optimize",
         help="robust multi-objective optimization (Pareto front of distance vs F2)",
         description="Maximize distance (F1, eq 17) and robustness (minimize F2, eq 18) subject to the sector "
-        "(g1, eq 19) over the 14 variables of Table 1. Interrupt at any time; continue with --resume DIR.",
+        "(g1, eq 19) over the 14 variables of Table 1. Interrupt at any time; continue with --resume DIR. "
+        + F.precision("optimize"),
     )
     p.add_argument("--algorithm", choices=tuple(ALGORITHMS), default="nsga2")
     p.add_argument(
@@ -194,7 +196,7 @@ def register(sub):
     )
     p.add_argument("--pop", type=F.whole, default=None, help="population size (default 500)")
     p.add_argument("--generations", type=F.whole, default=None, help="generations (default 700)")
-    p.add_argument("--mc-samples", type=F.whole, default=None, help="n of eq 18 (default 50)")
+    p.add_argument("--mc-samples", type=F.whole, default=None, help=f"n of eq 18 (default {defaults.MC_SAMPLES})")
     p.add_argument("--sampler", default="mc", help=f"perturbation sampler: {', '.join(SAMPLERS)} (default mc)")
     p.add_argument("--crn", action="store_true", help="common random numbers: one perturbation set per generation")
     p.add_argument("--seed", type=F.seed, default=0)
@@ -205,9 +207,9 @@ def register(sub):
     p.add_argument(
         "--final-samples",
         type=F.whole,
-        default=1000,
+        default=defaults.FINAL_SAMPLES,
         metavar="N",
-        help="fresh perturbations per member to re-evaluate the final front (default 1000; 0: skip)",
+        help=f"fresh perturbations per member to re-evaluate the final front (default {defaults.FINAL_SAMPLES}; 0: skip)",
     )
     p.add_argument(
         "--no-survivor-resampling",

@@ -18,7 +18,11 @@ from pathlib import Path
 
 import numpy as np
 
+from .. import defaults
+from .. import refinement as R
 from .. import variables as V
+from ..objectives import HV_REF
+from ..provenance import versions
 from ..variables import InputError
 from . import flags as F
 from .outputs import Outputs, check_new_folder
@@ -35,6 +39,34 @@ def _est(e) -> dict:
     return {"value": _num(e.value), "se": _num(e.se)}
 
 
+#: ``--objective`` values -> the objective (``λ`` for ``robust``; :mod:`discus_jax.refinement.objectives`).
+OBJECTIVES = {
+    "distance": lambda lam: R.Distance(),
+    "expected-legal": lambda lam: R.ExpectedLegal(),
+    "robust": lambda lam: R.Robust(lam=float(lam)),
+}
+#: ``--optimizer`` values (:class:`discus_jax.refinement.Adam`, :class:`discus_jax.refinement.LBFGS`).
+OPTIMIZERS = ("adam", "lbfgs")
+
+
+def objective_from_args(args):
+    """``--objective`` (and ``--lambda`` for ``robust``) -> a :mod:`discus_jax.refinement` objective."""
+    if args.lam is not None and args.objective != "robust":
+        raise InputError(f"--lambda = {args.lam:g}: only with --objective robust")
+    if args.objective == "robust" and args.lam is None:
+        raise InputError("--lambda = (missing): --objective robust needs the weight λ of F2 (valid range [0, inf))")
+    return OBJECTIVES[args.objective](args.lam)
+
+
+def optimizer_from_args(args):
+    """``--optimizer`` (``--lr``, ``--clip`` for Adam) -> :class:`~discus_jax.refinement.Adam` or ``LBFGS``."""
+    make = {
+        "adam": lambda: R.Adam(learning_rate=float(args.lr), clip_norm=float(args.clip)),
+        "lbfgs": lambda: R.LBFGS(),
+    }
+    return make[args.optimizer]()
+
+
 def register(sub):
     p = sub.add_parser(
         "refine",
@@ -44,7 +76,7 @@ def register(sub):
         "the objective, at a fixed integration step, inside Table 1's GA box; then re-estimate the start and the "
         "result on fresh perturbed throws at the default step. Writes refine.json and refine.png into --out. "
         "With --front pareto.csv: refine every member of the front for its own Chebyshev weight and compare the "
-        "front's hypervolume on fresh throws before and after (polish.json, polish.png).",
+        "front's hypervolume on fresh throws before and after (polish.json, polish.png). " + F.precision("refine"),
     )
     F.add_design_flags(p, source=True)
     p.add_argument(
@@ -54,25 +86,56 @@ def register(sub):
         metavar="CSV",
         help="polish every member of this pareto.csv (instead of one design) for its own weighted objective",
     )
-    p.add_argument("--objective", choices=F.OBJECTIVES, default="expected-legal")
+    p.add_argument("--objective", choices=tuple(OBJECTIVES), default="expected-legal")
     p.add_argument(
         "--lambda", dest="lam", type=F.number, default=None, metavar="L", help="weight of F2 for --objective robust"
     )
-    p.add_argument("--optimizer", choices=F.OPTIMIZERS, default="adam")
-    p.add_argument("--steps", type=F.whole, default=100, help="optimizer steps (default 100)")
+    p.add_argument("--optimizer", choices=OPTIMIZERS, default="adam")
+    p.add_argument(
+        "--steps",
+        type=F.whole,
+        default=defaults.REFINE_STEPS,
+        help=f"optimizer steps (default {defaults.REFINE_STEPS})",
+    )
     p.add_argument("--lr", type=F.number, default=0.05, help="Adam learning rate on the logit variables (default 0.05)")
     p.add_argument("--clip", type=F.number, default=1.0, help="clip the global gradient norm to this (default 1)")
-    p.add_argument("--mc-samples", type=F.whole, default=64, help="SAA perturbed throws per step (default 64)")
-    p.add_argument("--fresh-samples", type=F.whole, default=2000, help="fresh throws for re-estimation (default 2000)")
+    p.add_argument(
+        "--mc-samples",
+        type=F.whole,
+        default=defaults.REFINE_MC_SAMPLES,
+        help=f"SAA perturbed throws per step (default {defaults.REFINE_MC_SAMPLES})",
+    )
+    p.add_argument(
+        "--fresh-samples",
+        type=F.whole,
+        default=defaults.FRESH_SAMPLES,
+        help=f"fresh throws for re-estimation (default {defaults.FRESH_SAMPLES})",
+    )
     p.add_argument("--seed", type=F.seed, default=0, help="root of the SAA and (independent) fresh keys")
     p.add_argument(
         "--fix", nargs="+", default=None, metavar="NAME", help=f"keep these variables fixed ({', '.join(V.NAMES)})"
     )
     p.add_argument(
-        "--sector-tau", type=F.number, default=0.25, metavar="M", help="smoothing of the sector indicator [m]"
+        "--sector-tau",
+        type=F.number,
+        default=defaults.SECTOR_TAU,
+        metavar="M",
+        help=f"smoothing of the sector indicator [m] (default {defaults.SECTOR_TAU:g})",
     )
-    p.add_argument("--refine-dt", type=F.number, default=0.01, metavar="S", help="fixed step while refining [s]")
-    p.add_argument("--refine-t-max", type=F.number, default=8.0, metavar="S", help="flight-time bound while refining")
+    p.add_argument(
+        "--refine-dt",
+        type=F.number,
+        default=defaults.REFINE_DT,
+        metavar="S",
+        help=f"fixed step while refining [s] (default {defaults.REFINE_DT:g})",
+    )
+    p.add_argument(
+        "--refine-t-max",
+        type=F.number,
+        default=defaults.REFINE_T_MAX,
+        metavar="S",
+        help=f"flight-time bound while refining [s] (default {defaults.REFINE_T_MAX:g})",
+    )
     F.add_output_flags(p, out=("DIR", "folder for refine.json and refine.png (or polish.json, polish.png)"))
     p.set_defaults(out=Path("."))
     p.add_argument("--quiet", action="store_true", help="no per-step progress lines")
@@ -83,11 +146,10 @@ def register(sub):
 
 
 def _config(args, objective=None):
-    from .. import refine as R
 
     return R.RefineConfig(
-        objective=F.objective_from_args(args) if objective is None else objective,
-        optimizer=F.optimizer_from_args(args),
+        objective=objective_from_args(args) if objective is None else objective,
+        optimizer=optimizer_from_args(args),
         steps=int(args.steps),
         mc_samples=int(args.mc_samples),
         seed=int(args.seed),
@@ -104,7 +166,6 @@ def _fresh_samples(args) -> int:
 
 
 def _fixed(args):
-    from .. import refine as R
 
     fixed = R.fixed_mask(args.fix or ())
     if fixed.all():
@@ -158,7 +219,6 @@ def _settings(args, cfg, cond, model, integ, n_fresh) -> dict:
 def run(args) -> int:
     if args.front is not None:
         return _run_polish(args)
-    from .. import refine as R
 
     x0 = F.design_from_args(args)
     cond = F.conditions_from_args(args)
@@ -176,7 +236,6 @@ def run(args) -> int:
 
 
 def _refine(args, x0, cond, integ, cfg, n_fresh, fixed, model, json_out, png_out):
-    from .. import refine as R
     from ..plots import plot_refine
 
     say = (lambda *a, **k: None) if args.quiet else print
@@ -279,7 +338,7 @@ def _refine(args, x0, cond, integ, cfg, n_fresh, fixed, model, json_out, png_out
             "grad_norm": [_num(v) for v in res.history.grad_norm],
             "evaluations": [int(v) for v in res.history.evaluations],
         },
-        "versions": R.versions(),
+        "versions": versions(),
     }
     json_out.tmp.write_text(json.dumps(doc, indent=2) + "\n")
     plot_refine(res, fe, fixed, png_out.tmp, title=f"refine {cfg.objective.name}: {verdict}")
@@ -302,7 +361,6 @@ def _run_front_budget(front: Path) -> dict | None:
 
 
 def _run_polish(args) -> int:
-    from .. import refine as R
 
     given = F.given_flags(getattr(args, "argv", None))
     clash = [f for f in _NOT_WITH_FRONT if f in given]
@@ -333,7 +391,6 @@ def _run_polish(args) -> int:
 
 
 def _polish(args, X, cond, integ, cfg, n_fresh, fixed, model, json_out, png_out):
-    from .. import refine as R
     from ..plots import plot_polish
 
     say = (lambda *a, **k: None) if args.quiet else print
@@ -409,7 +466,7 @@ def _polish(args, X, cond, integ, cfg, n_fresh, fixed, model, json_out, png_out)
             "w per member from its start (discus_jax.refine.chebyshev_weight)",
         },
         "hypervolume": {
-            "reference": list(R.HV_REF),
+            "reference": list(HV_REF),
             "objectives": "(-distance [m], F2 [m]) of the members whose nominal throw lands in the sector",
             "fresh_samples": fe.n,
             "before": _est(hv0),
@@ -431,7 +488,7 @@ def _polish(args, X, cond, integ, cfg, n_fresh, fixed, model, json_out, png_out)
         },
         "settings": _settings(args, cfg, cond, model, integ, fe.n),
         "members": members,
-        "versions": R.versions(),
+        "versions": versions(),
     }
     json_out.tmp.write_text(json.dumps(doc, indent=2) + "\n")
     plot_polish(

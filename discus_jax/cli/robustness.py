@@ -6,6 +6,7 @@ import json
 
 import numpy as np
 
+from .. import defaults
 from ..robustness import SAMPLERS
 from . import flags as F
 
@@ -16,10 +17,16 @@ def register(sub):
     p = sub.add_parser(
         "robustness",
         help="F2 (eq 18), mean perturbed distance and foul fraction of one candidate",
-        description="Re-evaluate a candidate's robustness by Monte-Carlo perturbation within Table 1's MC ranges.",
+        description="Re-evaluate a candidate's robustness by Monte-Carlo perturbation within Table 1's MC ranges. "
+        + F.precision("robustness"),
     )
     F.add_design_flags(p, source=True)
-    p.add_argument("--mc-samples", type=F.whole, default=1000, help="perturbed throws n (default 1000)")
+    p.add_argument(
+        "--mc-samples",
+        type=F.whole,
+        default=defaults.ROBUSTNESS_SAMPLES,
+        help=f"perturbed throws n (default {defaults.ROBUSTNESS_SAMPLES})",
+    )
     p.add_argument("--sampler", default="mc", help=f"{', '.join(SAMPLERS)} (default mc)")
     p.add_argument("--seed", type=F.seed, default=0)
     F.add_output_flags(p, json="print one JSON object")
@@ -38,15 +45,15 @@ def run(args) -> int:
     import jax
     import jax.numpy as jnp
 
-    from ..robustness import make_robust_evaluator
+    from ..robustness import make_robust_evaluator, sampler_from_name
 
     ev = make_robust_evaluator(  # checks --sampler and --mc-samples first
         cond,
         model,
         n=int(args.mc_samples),
-        sampler=args.sampler,
-        sobol_seed=int(args.seed),
+        sampler=sampler_from_name(args.sampler, int(args.seed)),
         dtype=jnp.float64,
+        backend=F.backend_from_args(args),
         **integ.kwargs,
     )
     r = ev(jnp.asarray(x[None], jnp.float64), jax.random.key(int(args.seed)))

@@ -7,6 +7,7 @@ import math
 
 import numpy as np
 
+from .. import defaults
 from .. import variables as V
 from ..variables import InputError
 from . import flags as F
@@ -26,11 +27,21 @@ def register(sub):
         help="per-variable gradient, ± MC-range losses and variance shares of the distance",
         description="For one design: the gradient of distance per Table 1 unit (mass per gram), the distance lost "
         "for a ± MC-range error in each variable alone (simulated), and each variable's first-order share of the "
-        "variance of distance under the MC perturbation, checked by sampling; ranked.",
+        "variance of distance under the MC perturbation, checked by sampling; ranked. " + F.precision("sensitivity"),
     )
     F.add_design_flags(p, source=True)
-    p.add_argument("--mc-samples", type=F.whole, default=2000, help="throws for the sampled total variance")
-    p.add_argument("--oat-samples", type=F.whole, default=200, help="throws per variable perturbed alone")
+    p.add_argument(
+        "--mc-samples",
+        type=F.whole,
+        default=defaults.FRESH_SAMPLES,
+        help=f"throws for the sampled total variance (default {defaults.FRESH_SAMPLES})",
+    )
+    p.add_argument(
+        "--oat-samples",
+        type=F.whole,
+        default=defaults.OAT_SAMPLES,
+        help=f"throws per variable perturbed alone (default {defaults.OAT_SAMPLES})",
+    )
     p.add_argument("--seed", type=F.seed, default=0)
     F.add_output_flags(p, json="print one JSON object", plot="bar chart of the shares and losses")
     F.add_condition_flags(p)
@@ -58,7 +69,7 @@ def run(args) -> int:
 def _run(args, x, cond, integ, model, plot) -> int:
     import jax
 
-    from .. import sensitivity as S
+    from .. import sensitivities as S
 
     s = S.sensitivity(
         x,

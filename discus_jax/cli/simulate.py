@@ -52,7 +52,9 @@ def flight_summary(fl) -> dict:
 
 def register(sub):
     s = sub.add_parser(
-        "simulate", help="simulate one throw", description="Simulate one throw (default: Table 2's sweet spot)."
+        "simulate",
+        help="simulate one throw",
+        description="Simulate one throw (default: Table 2's sweet spot). " + F.precision("simulate"),
     )
     F.add_design_flags(s)
     F.add_condition_flags(s)

@@ -13,6 +13,7 @@ import json
 
 import numpy as np
 
+from .. import defaults
 from .. import variables as V
 from ..sweep import grid_designs, parse_grid, random_designs
 from ..variables import InputError
@@ -29,7 +30,9 @@ def register(sub):
     p = sub.add_parser(
         "sweep",
         help="batched sweep over a grid or random designs",
-        description="Evaluate many throws in one batched call (grid or random designs).",
+        description="Evaluate many throws in one batched call (grid or random designs). "
+        + F.precision("sweep")
+        + " (--float64 for double).",
     )
     p.add_argument(
         "--grid",
@@ -49,7 +52,12 @@ def register(sub):
         out=("CSV", "write inputs and outputs"),
     )
     p.add_argument("--float64", action="store_true", help="double precision (default float32)")
-    p.add_argument("--chunk", type=F.whole, default=256, help="throws per vmapped chunk on a device")
+    p.add_argument(
+        "--chunk",
+        type=F.whole,
+        default=defaults.CHUNK,
+        help=f"throws per vmapped chunk on an XLA device (default {defaults.CHUNK})",
+    )
     p.add_argument(
         "--devices",
         type=F.whole,
@@ -133,10 +141,8 @@ def run(args) -> int:
             raise InputError(f"--devices = {args.devices}: valid range is [1, {len(jax.devices())}]")
         devices = jax.devices()[: args.devices]
     dtype = jnp.float64 if args.float64 else jnp.float32
-    with F.library_error("--chunk", args.chunk):
-        sim = make_batch_simulator(
-            cond, model, dtype=dtype, chunk=int(args.chunk), devices=devices, backend=args.backend, **integ.kwargs
-        )
+    backend = F.backend_from_args(args, devices=devices, chunk=args.chunk)
+    sim = make_batch_simulator(cond, model, dtype=dtype, backend=backend, **integ.kwargs)
     lead = jax.process_index() == 0  # every process computes; process 0 reports and writes
 
     with Outputs() as outputs:
@@ -162,7 +168,7 @@ def run(args) -> int:
         if res["in_sector"].any()
         else None,
         "devices": sim.n_devices,
-        "backend": sim.backend,
+        "backend": sim.backend.name,
         "processes": jax.process_count(),
         "device_kind": jax.devices()[0].device_kind,
         "formulation": integ.formulation,

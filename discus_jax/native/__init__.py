@@ -23,15 +23,15 @@ Split of the work:
 
 float32 runs a float32 kernel (the XLA kernel's precision, its Kahan sums included);
 float64 a float64 one (libm ``atan2``/``sin``). The kernel is compiled at first use
-(:mod:`discus_jax.native.build`); where that fails, :func:`native_available` is False,
-``backend="auto"`` runs XLA and says so once (:func:`warnings.warn`).
+(:mod:`discus_jax.native.build`); where that fails, :func:`native_available` is False and
+:class:`discus_jax.batch.Auto` runs XLA (saying so once). This module is the kernel's bridge
+only; the backend objects that choose it are :class:`discus_jax.batch.Native` and ``Auto``.
 """
 
 from __future__ import annotations
 
 import functools
 import os
-import warnings
 from typing import Literal, overload
 
 import jax
@@ -39,7 +39,6 @@ import jax.numpy as jnp
 import numpy as np
 
 from .. import aero as _aero
-from ..batch import BatchSimulator
 from ..dynamics import InertialState, inertial_derivative, inertial_initial_state
 from ..flight import Flight, landing_outputs
 from ..solvers import DEFAULT_SOLVER, InertialLawsonRK4, Solver
@@ -50,21 +49,13 @@ from . import build
 from .build import NativeUnavailable
 
 __all__ = [
-    "BACKENDS",
     "NativeUnavailable",
     "native_available",
     "unavailable_reason",
     "unsupported_reason",
-    "resolve_backend",
     "native_flight",
-    "native_simulate",
-    "make_native_simulator",
-    "sharded_simulate",
     "default_threads",
 ]
-
-BACKENDS = ("xla", "native", "auto")
-_warned: set[str] = set()
 
 
 def default_threads() -> int:
@@ -118,36 +109,6 @@ def unsupported_reason(aero: _aero.AeroModel, *, solver: Solver | None = None, d
         if curve.geo_d2 is not None or curve.rising.ndim != 2 or curve.rising.shape[-1] != 3:
             return "this aerodynamic model is not a per-throw node curve over AoA"
     return None
-
-
-def resolve_backend(backend: str, aero: _aero.AeroModel, *, solver: Solver | None = None, dtype=jnp.float32):
-    """``"xla"`` or ``"native"`` for the requested ``backend`` (:data:`BACKENDS`).
-
-    ``"native"`` raises :class:`NativeUnavailable` (or ``ValueError`` for a configuration
-    it does not integrate); ``"auto"`` is native on a CPU default backend where available
-    and supported, else XLA, warning once when the kernel cannot be built.
-    """
-    if backend not in BACKENDS:
-        raise ValueError(f"backend = {backend!r}: valid values are {', '.join(map(repr, BACKENDS))}")
-    if backend == "xla":
-        return "xla"
-    why = unsupported_reason(aero, solver=solver, dtype=dtype)
-    if backend == "native":
-        if why:
-            raise ValueError(f"backend 'native': {why}")
-        build.load(_precision(dtype))
-        return "native"
-    if why or jax.default_backend() != "cpu":
-        return "xla"
-    reason = unavailable_reason(dtype)
-    if reason is not None:
-        if reason not in _warned:
-            _warned.add(reason)
-            warnings.warn(
-                f"discus_jax: the native CPU kernel is unavailable ({reason}); using the XLA path", stacklevel=3
-            )
-        return "xla"
-    return "native"
 
 
 def _throw_arrays(xi, conditions: Conditions, aero: _aero.AeroModel, solver: InertialLawsonRK4, t_max: float):
@@ -344,65 +305,3 @@ def native_flight(
     ok = resolved & jnp.isfinite(out[:, 4])
     fl = landing_outputs(conditions, landed, out[:, 1], out[:, 2], out[:, 3], out[:, 4], alpha0, None, ok)
     return (fl, steps) if with_steps else fl
-
-
-def sharded_simulate(
-    x,
-    conditions: Conditions,
-    aero: _aero.AeroModel,
-    *,
-    mesh=None,
-    chunk: int | None = None,
-    solver: Solver | None = None,
-    t_max: float = DEFAULT_T_MAX,
-) -> Flight:
-    """:func:`discus_jax.batch.sharded_simulate`'s signature on the native kernel (traceable).
-
-    ``mesh`` and ``chunk`` are accepted for a drop-in switch and not used: the kernel
-    runs all ``B`` throws in one call, threads over lane blocks.
-    """
-    return native_flight(x, conditions, aero, solver=solver, t_max=t_max)
-
-
-def make_native_simulator(
-    conditions: Conditions = Conditions(),
-    aero: _aero.AeroModel | None = None,
-    *,
-    solver: Solver | None = None,
-    t_max: float = DEFAULT_T_MAX,
-    dtype=jnp.float32,
-    threads: int | None = None,
-) -> BatchSimulator:
-    """A jitted ``X: float[B, 14] (Table 1 units) -> Flight`` on the native kernel, the
-    native counterpart of :func:`discus_jax.batch.make_batch_simulator` (attribute
-    ``backend = "native"``, ``n_devices = 1``)."""
-    if aero is None:
-        aero = default_aero()
-    solver = (DEFAULT_SOLVER if solver is None else solver).check()
-    check_t_max(t_max)
-    why = unsupported_reason(aero, solver=solver, dtype=dtype)
-    if why:
-        raise ValueError(f"native kernel: {why}")
-    build.load(_precision(dtype))
-    run = jax.jit(lambda xb: native_flight(xb, conditions, aero, solver=solver, t_max=t_max, threads=threads))
-
-    def call(x) -> Flight:
-        return run(jnp.asarray(np.asarray(x), dtype=dtype))
-
-    return BatchSimulator(call, n_devices=1, mesh=None, backend="native")
-
-
-def native_simulate(
-    x,
-    conditions: Conditions = Conditions(),
-    aero: _aero.AeroModel | None = None,
-    *,
-    solver: Solver | None = None,
-    t_max: float = DEFAULT_T_MAX,
-    dtype=jnp.float32,
-    threads: int | None = None,
-) -> Flight:
-    """Simulate ``x: float[B, 14]`` (Table 1 units) on the native kernel at ``dtype``:
-    :class:`~discus_jax.flight.Flight` of ``float[B]`` fields (one-off calls; for
-    repeated calls keep :func:`make_native_simulator`'s compiled function)."""
-    return make_native_simulator(conditions, aero, solver=solver, t_max=t_max, dtype=dtype, threads=threads)(x)

@@ -14,9 +14,12 @@ import math
 from typing import Any
 
 from .. import aero as _aero
-from ..robustness import check_sampler
+from .. import defaults
+from ..batch import BACKENDS, Backend, backend_from_name
+from ..robustness import SAMPLERS, Sampler, check_samples, sampler_from_name
+from ..search import ALGORITHMS, ScalarizedCMAES, Search
 from ..solvers import Solver, solver_from_spec
-from ..variables import Conditions, InputError
+from ..variables import N_VARS, Conditions, InputError
 
 __all__ = ["AeroSpec", "OptimizeConfig", "PRESETS"]
 
@@ -63,15 +66,16 @@ class OptimizeConfig:
 
     **Fields:**
 
-    - ``algorithm``: a name in :data:`discus_jax.optimize.runner.ALGORITHMS`.
+    - ``algorithm``: a name in :data:`discus_jax.search.ALGORITHMS` (:meth:`search` builds it).
     - ``pop``: population (NSGA-II) or archive (CMA-ES) size; ``generations``.
-    - ``mc_samples``: n of eq (18) during the search; ``sampler``; ``crn`` (common random numbers).
+    - ``mc_samples``: n of eq (18) during the search; ``sampler`` (a name in
+      :data:`discus_jax.robustness.SAMPLERS`); ``crn`` (common random numbers).
     - ``seed``: every key of the run derives from it.
     - ``cmaes_k``: number of weight vectors / CMA-ES instances (``cmaes-scalarized``).
     - ``conditions``: the throw's :class:`~discus_jax.variables.Conditions`; ``aero``: :class:`AeroSpec`.
     - ``formulation``, ``dt``, ``t_max``: the integrator (:func:`~discus_jax.solvers.solver_from_spec`).
-    - ``backend``: ``"xla"``, ``"native"`` or ``"auto"`` (the native CPU kernel where it builds and
-      supports the model; :func:`discus_jax.native.resolve_backend`).
+    - ``backend``: ``"xla"``, ``"native"`` or ``"auto"`` (:data:`discus_jax.batch.BACKENDS`; auto: the
+      native CPU kernel where it builds and supports the model).
     - ``checkpoint_every``: generations between checkpoints.
     - ``final_samples``: n of the fresh re-evaluation of the final front (keys independent of the
       search's); the reported F2, mean distance, foul fraction and sweet spot come from it.
@@ -83,7 +87,7 @@ class OptimizeConfig:
     algorithm: str = "nsga2"
     pop: int = 500
     generations: int = 700
-    mc_samples: int = 50
+    mc_samples: int = defaults.MC_SAMPLES
     sampler: str = "mc"
     crn: bool = False
     seed: int = 0
@@ -92,37 +96,42 @@ class OptimizeConfig:
     aero: AeroSpec = AeroSpec()
     formulation: str = "inertial"
     dt: float | str | None = None
-    t_max: float = 12.0
+    t_max: float = defaults.T_MAX
     backend: str = "auto"
     checkpoint_every: int = 5
-    final_samples: int = 1000
+    final_samples: int = defaults.FINAL_SAMPLES
     resample_survivors: bool = True
 
     def validate(self) -> OptimizeConfig:
         """Raise :class:`InputError` (naming the CLI flag) for a bad setting; return self."""
-        from .algorithms import ALGORITHMS
-
         if self.algorithm not in ALGORITHMS:
             raise InputError(f"--algorithm = {self.algorithm!r}: valid values are {', '.join(ALGORITHMS)}")
         if int(self.pop) < 4:
             raise InputError(f"--pop = {self.pop}: valid range is [4, inf)")
         if int(self.generations) < 1:
             raise InputError(f"--generations = {self.generations}: valid range is [1, inf)")
-        check_sampler(self.sampler, self.mc_samples)
+        if self.sampler not in SAMPLERS:
+            raise InputError(f"--sampler = {self.sampler!r}: valid values are {', '.join(SAMPLERS)}")
+        check_samples(self.mc_samples)
         if int(self.checkpoint_every) < 1:
             raise InputError(f"--checkpoint-every = {self.checkpoint_every}: valid range is [1, inf)")
         if int(self.final_samples) != 0 and int(self.final_samples) < 2:
             raise InputError(
                 f"--final-samples = {self.final_samples}: valid range is [2, inf), or 0 to skip the re-evaluation"
             )
-        ALGORITHMS[self.algorithm].check(self)
+        if self.algorithm == ScalarizedCMAES.name:
+            if int(self.cmaes_k) < 2:
+                raise InputError(f"--cmaes-k = {self.cmaes_k}: valid range is [2, pop/4]")
+            if int(self.pop) // int(self.cmaes_k) < 4:
+                raise InputError(
+                    f"--pop = {self.pop} with --cmaes-k = {self.cmaes_k}: each CMA-ES needs >= 4 samples "
+                    f"(pop >= 4 k = {4 * int(self.cmaes_k)})"
+                )
         self.conditions.validate(flags=True)
         try:
             self.solver()
         except ValueError as e:
             raise InputError(f"--formulation / --dt: {e}") from None
-        from ..native import BACKENDS
-
         if self.backend not in BACKENDS:
             raise InputError(f"--backend = {self.backend!r}: valid values are {', '.join(BACKENDS)}")
         return self
@@ -130,6 +139,20 @@ class OptimizeConfig:
     def solver(self) -> Solver:
         """The integrator's solver object."""
         return solver_from_spec(self.formulation, self.dt)
+
+    def search(self) -> Search:
+        """The search object of ``algorithm`` (:mod:`discus_jax.search`) with this run's sizes."""
+        if self.algorithm == ScalarizedCMAES.name:
+            return ScalarizedCMAES(pop_size=int(self.pop), k=int(self.cmaes_k), n_var=N_VARS)
+        return ALGORITHMS[self.algorithm](pop_size=int(self.pop))
+
+    def sampler_object(self, seed: int) -> Sampler:
+        """The perturbation sampler (``seed``: the Sobol' scramble of this evaluation)."""
+        return sampler_from_name(self.sampler, seed)
+
+    def backend_object(self) -> Backend:
+        """The batch backend (:mod:`discus_jax.batch`)."""
+        return backend_from_name(self.backend)
 
     def aero_model(self) -> _aero.AeroModel:
         return self.aero.model()

@@ -18,14 +18,12 @@ With ``final_samples = 0`` the fresh columns repeat the search's estimates.
 from __future__ import annotations
 
 import json
-import os
-import platform
 import time
 from pathlib import Path
 
-import jax
 import numpy as np
 
+from ..provenance import device_info, versions
 from ..variables import VARIABLES, as_dict
 from .checkpoint import RUN_JSON, atomic_write_text
 
@@ -63,36 +61,11 @@ SE_RULE = (
 )
 
 
-def _versions() -> dict:
-    import importlib.metadata as md
-
-    out: dict[str, str | None] = {"python": platform.python_version()}
-    for p in ("discus-jax", "jax", "jaxlib", "evosax", "diffrax", "optax", "numpy"):
-        try:
-            out[p] = md.version(p)
-        except md.PackageNotFoundError:
-            out[p] = None
-    return out
-
-
-def _device_info() -> dict:
-    devs = jax.devices()
-    return {
-        "platform": devs[0].platform,
-        "device_kind": devs[0].device_kind,
-        "count": len(devs),
-        "processes": jax.process_count(),
-        "host": platform.node(),
-        "machine": platform.machine(),
-        "cpu_count": os.cpu_count(),
-    }
-
-
 def write_run_json(out: Path, cfg):
     meta = {
         "config": cfg.to_json(),
-        "versions": _versions(),
-        "device": _device_info(),
+        "versions": versions(),
+        "device": device_info(),
         "started": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
     }
     atomic_write_text(Path(out) / RUN_JSON, json.dumps(meta, indent=2) + "\n")
@@ -113,7 +86,7 @@ def how_estimated(cfg, final_samples: int) -> str:
 
 def write_outputs(out: Path, cfg, est, pop, history: list):
     """pareto.csv, history.csv, sweet_spot.json, pareto.png from a
-    :class:`~discus_jax.optimize.runner.FrontEstimates`. Returns the sweet-spot dict (or None)."""
+    :class:`~discus_jax.optimization.runner.Front`. Returns the sweet-spot dict (or None)."""
     out = Path(out)
     s, r = est.search, est.reported
     f = lambda a: np.asarray(a, dtype=float)  # noqa: E731

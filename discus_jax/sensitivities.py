@@ -28,9 +28,10 @@ import jax.numpy as jnp
 import numpy as np
 
 from . import aero as _aero
-from .robustness import perturbations
+from . import defaults
+from .robustness import fly
 from .solvers import Solver
-from .throw import DEFAULT_T_MAX, simulate
+from .throw import DEFAULT_T_MAX, Scan, simulate
 from .variables import MC_HALF_WIDTH, N_VARS, VARIABLES, Conditions
 
 __all__ = [
@@ -104,7 +105,7 @@ def distance_gradient(
     """
 
     def dist(v):
-        fl = simulate(v, conditions, aero, solver=solver, t_max=t_max, loop="scan")
+        fl = simulate(v, conditions, aero, solver=solver, t_max=t_max, loop=Scan())
         return jnp.where(fl.landed, fl.distance, 0.0)
 
     v, g = jax.jit(jax.value_and_grad(dist))(jnp.asarray(x))
@@ -141,10 +142,10 @@ def one_at_a_time_losses(x, simulator: Callable, half_width=MC_HALF_WIDTH):
     return float(d[0]), d[0] - d[1 : 1 + N_VARS], d[0] - d[1 + N_VARS :]
 
 
-def sampled_variance(x, simulator: Callable, key, n: int, half_width=MC_HALF_WIDTH):
-    """``(Var D, its standard error)`` over n throws with all 14 variables perturbed (uniform ±h)."""
-    delta = np.asarray(perturbations(key, 1, int(n), "mc", dtype=jnp.float64)[0])
-    d = _distances(simulator, np.asarray(x, float)[None] + delta * np.asarray(half_width))
+def sampled_variance(x, simulator: Callable, key, n: int):
+    """``(Var D, its standard error)`` over n throws with all 14 variables perturbed (uniform on
+    Table 1's MC ranges; :func:`discus_jax.robustness.fly`)."""
+    d = fly(np.asarray(x, float)[None], simulator, key, int(n)).distance[0, 1:]
     v, se = _var_se(d)
     return float(v), float(se)
 
@@ -167,8 +168,8 @@ def sensitivity(
     aero: _aero.AeroModel | None = None,
     *,
     key,
-    n: int = 2000,
-    m: int = 200,
+    n: int = defaults.FRESH_SAMPLES,
+    m: int = defaults.OAT_SAMPLES,
     solver: Solver | None = None,
     t_max: float = DEFAULT_T_MAX,
 ) -> Sensitivity:

@@ -1,7 +1,9 @@
 """Run-folder files: atomic writes, checkpoints (with the previous one kept), ``run.json``.
 
-A checkpoint is one ``.npz`` holding the state pytree's leaves (PRNG keys as key
-data), the generation, the history rows and the wall time. Every write goes to a
+A checkpoint is one ``.npz`` holding the state pytree's leaves under their paths
+(``jax.tree_util.keystr``; PRNG keys as key data), the generation, the history rows and the
+wall time. Checkpoints of the earlier layout (leaves by position, the algorithms' own state
+types, before :class:`~discus_jax.search.SearchState`) are read by :func:`_legacy_leaves`. Every write goes to a
 temporary file, is flushed to disk and renamed over the target, so a reader sees
 the old or the new file, never a part. Before a new checkpoint replaces
 ``checkpoint.npz`` the current one becomes ``checkpoint.prev.npz``: if the newest is
@@ -62,17 +64,25 @@ def atomic_write_text(path: Path, text: str):
     atomic_write_bytes(path, text.encode())
 
 
+#: The checkpoint layout: 2 = leaves by path (``leaf:<keystr>``). Files without it are layout 1.
+FORMAT = 2
+
+
+def _paths(tree) -> list[str]:
+    return [jax.tree_util.keystr(p) for p, _ in jax.tree_util.tree_leaves_with_path(tree)]
+
+
 def save_checkpoint(out: Path, state, generation: int, history: list, wall: float, n_columns: int):
     """Write ``out/checkpoint.npz`` atomically; the one it replaces becomes ``checkpoint.prev.npz``."""
     out = Path(out)
     arrays = {}
-    for i, leaf in enumerate(jax.tree_util.tree_leaves(state)):
+    for name, leaf in zip(_paths(state), jax.tree_util.tree_leaves(state)):
         if jnp.issubdtype(leaf.dtype, jax.dtypes.prng_key):
-            arrays[f"leaf{i}"] = np.asarray(jax.random.key_data(leaf))
-            arrays[f"leaf{i}_is_key"] = np.asarray(True)
+            arrays[f"leaf:{name}"] = np.asarray(jax.random.key_data(leaf))
+            arrays[f"key:{name}"] = np.asarray(True)
         else:
-            arrays[f"leaf{i}"] = np.asarray(leaf)
-    arrays["n_leaves"] = np.asarray(len(jax.tree_util.tree_leaves(state)))
+            arrays[f"leaf:{name}"] = np.asarray(leaf)
+    arrays["format"] = np.asarray(FORMAT)
     arrays["generation"] = np.asarray(generation)
     arrays["history"] = np.asarray(history, dtype=float).reshape(-1, n_columns)
     arrays["wall"] = np.asarray(wall)
@@ -144,8 +154,48 @@ def has_checkpoint(out: Path) -> bool:
     raise CheckpointError(f"--resume {out}: no {CHECKPOINT} in the folder (nothing to resume); " + _recovery(out))
 
 
-def load_checkpoint(out: Path, template):
-    """``(state, generation, history, wall)`` from ``out/checkpoint.npz`` shaped like ``template``.
+def _legacy_leaves(arrays: dict, template, algorithm) -> dict | None:
+    """Layout-1 leaves (by position, in the algorithms' earlier state types) by path of ``template``,
+    or None when the count does not fit. The earlier states: NSGA-II ``(X, F, cv, rank, crowd, key,
+    generation, aux)``, ARGA the same with ``(mean, std, adapted)`` before ``aux``, CMA-ES ``(es,
+    archive, key)`` with an NSGA-II archive. Robustness fields added since (the expected legal
+    distance) are NaN until the survivors are evaluated again."""
+    n_old = int(arrays["n_leaves"]) if "n_leaves" in arrays else None
+    old = [f"leaf{i}" for i in range(n_old or 0)]
+    pop = template.population
+    n_aux = len(jax.tree_util.tree_leaves(pop.aux))
+    n_extra = len(jax.tree_util.tree_leaves(template.extra))
+    aux_names = _paths(pop.aux)
+    legacy_aux = 10  # Robustness had 10 fields; the later ones are appended
+    name = getattr(algorithm, "name", None)
+    if name == "cmaes-scalarized":
+        es, arch, key = old[:n_extra], old[n_extra : n_extra + 7 + legacy_aux], old[n_extra + 7 + legacy_aux :]
+        core = arch[:5] + key + arch[6:7]  # X, F, cv, rank, crowd | the state's key | generation
+        extra, aux = es, arch[7:]
+    elif name == "arga":
+        core, extra, aux = old[:7], old[7:10], old[10:]
+    else:
+        core, extra, aux = old[:7], [], old[7:]
+    if n_old is None or len(aux) != legacy_aux or len(extra) != n_extra or len(core) != 7 or n_aux < legacy_aux:
+        return None
+    paths = _paths(template)
+    p_core = [p for p in paths if not p.startswith(".population.aux") and not p.startswith(".extra")]
+    p_extra = [p for p in paths if p.startswith(".extra")]
+    out = {}
+    for p, o in zip(p_core, core[:5] + core[5:7]):
+        out[p] = o
+    for p, o in zip(p_extra, extra):
+        out[p] = o
+    for p, o in zip(aux_names[:legacy_aux], aux):
+        out[".population.aux" + p] = o
+    for p in aux_names[legacy_aux:]:
+        out[".population.aux" + p] = None  # NaN
+    return out
+
+
+def load_checkpoint(out: Path, template, algorithm=None):
+    """``(state, generation, history, wall)`` from ``out/checkpoint.npz`` shaped like ``template``
+    (``algorithm``: the search object, to read the earlier layout).
 
     :class:`CheckpointError` (naming the file and how to recover) for a damaged file or one
     that does not belong to this configuration.
@@ -153,28 +203,42 @@ def load_checkpoint(out: Path, template):
     out = Path(out)
     path = out / CHECKPOINT
     leaves_t, treedef = jax.tree_util.tree_flatten(template)
+    paths = _paths(template)
     try:
         with np.load(path, allow_pickle=False) as z:
             files = set(z.files)
             arrays = {k: z[k] for k in files}  # reads (and CRC-checks) every member now
     except Exception as e:  # a damaged file can fail in many ways; each is the same answer to the user
         raise CheckpointError(f"--resume {out}: {path} is damaged ({_reason(path, e)}); " + _recovery(out)) from None
-    need = {"generation", "history", "wall"} | {f"leaf{i}" for i in range(len(leaves_t))}
-    n_leaves = int(arrays["n_leaves"]) if "n_leaves" in arrays else None
-    if not need <= files or (n_leaves is not None and n_leaves != len(leaves_t)):
-        raise CheckpointError(
-            f"--resume {out}: {path} does not match the run's configuration (it was written by another "
-            "version or configuration); " + _recovery(out)
-        )
+    mismatch = CheckpointError(
+        f"--resume {out}: {path} does not match the run's configuration (it was written by another "
+        "version or configuration); " + _recovery(out)
+    )
+    if not {"generation", "history", "wall"} <= files:
+        raise mismatch
+    if "format" in files:
+        names = {p: f"leaf:{p}" for p in paths}
+        if set(names.values()) != {k for k in files if k.startswith("leaf:")}:
+            raise mismatch
+        is_key = {p: f"key:{p}" in files for p in paths}
+    else:
+        legacy = _legacy_leaves(arrays, template, algorithm)
+        if legacy is None:
+            raise mismatch
+        names = legacy
+        is_key = {p: (legacy[p] is not None and f"{legacy[p]}_is_key" in files) for p in paths}
     leaves = []
-    for i, t in enumerate(leaves_t):
-        a = arrays[f"leaf{i}"]
-        if f"leaf{i}_is_key" in files:
+    for p, t in zip(paths, leaves_t):
+        if names[p] is None:
+            leaves.append(jnp.full(t.shape, jnp.nan, t.dtype))
+            continue
+        a = arrays[names[p]]
+        if is_key[p]:
             leaves.append(jax.random.wrap_key_data(jnp.asarray(a)))
             continue
         if tuple(a.shape) != tuple(t.shape):
             raise CheckpointError(
-                f"--resume {out}: {path} does not match the configuration (leaf {i} has shape {tuple(a.shape)}, "
+                f"--resume {out}: {path} does not match the configuration (leaf {p} has shape {tuple(a.shape)}, "
                 f"the run needs {tuple(t.shape)}); " + _recovery(out)
             )
         leaves.append(jnp.asarray(a, dtype=t.dtype))
@@ -199,7 +263,7 @@ def prepare_out_dir(out: Path) -> Path:
 
 
 def read_run_config(out: Path):
-    """The :class:`~discus_jax.optimize.config.OptimizeConfig` stored in ``out/run.json``."""
+    """The :class:`~discus_jax.optimization.config.OptimizeConfig` stored in ``out/run.json``."""
     from .config import OptimizeConfig
 
     path = Path(out) / RUN_JSON

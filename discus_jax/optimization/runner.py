@@ -1,10 +1,10 @@
-"""Robust multi-objective optimization runs: the generation loop.
+"""Robust multi-objective optimization runs: the generation loop, in memory (:func:`optimize`) or in a folder (:func:`run_optimization`).
 
 Problem (seed section 4, :mod:`discus_jax.objectives`): over the 14 variables in
 Table 1's GA box, minimize F1 = -distance (eq 17) and F2 (eq 18) subject to g1 > 0
 (eq 19), with constrained domination.
 
-A generation is a few jitted calls: the algorithm's ask (:mod:`.algorithms`), one
+A generation is a few jitted calls: the search's ask (:mod:`discus_jax.search`), one
 robust evaluation of the offspring (``λ × (1 + n)`` trajectories), optionally one of
 the survivors (``pop × (1 + n)``, pooled with their earlier samples, see
 ``OptimizeConfig.resample_survivors``), and the algorithm's tell. Python only loops
@@ -38,23 +38,24 @@ import jax.numpy as jnp
 import numpy as np
 from jax.core import Tracer
 
-from ..objectives import HV_REF, Robustness, objectives, pool_robustness, sweet_spot_index
-from ..robustness import evaluate_batched, make_robust_evaluator
+from .. import pareto
+from ..objectives import HV_REF, objectives, sweet_spot_index
+from ..robustness import Robustness, make_robust_evaluator, pool_robustness
+from ..search import Population, SearchState
 from ..variables import GA_HIGH, GA_LOW
-from . import checkpoint, outputs, pareto
-from .algorithms import ALGORITHMS, Population
+from . import checkpoint, outputs
 from .config import PRESETS, OptimizeConfig
 
 __all__ = [
-    "ALGORITHMS",
     "FINAL_BATCH",
     "HISTORY_COLUMNS",
     "HV_REF",
     "PRESETS",
-    "FrontEstimates",
+    "Front",
     "OptimizeConfig",
     "Optimizer",
     "front_metrics",
+    "optimize",
     "planned_trajectories",
     "run_optimization",
 ]
@@ -67,18 +68,23 @@ FINAL_BATCH = 16
 _RESAMPLE_TAG, _FINAL_TAG = 0x5E5A_3B1E, 0x0F1A_E7A1
 
 
-class FrontEstimates(NamedTuple):
-    """The reported front and its estimates (NumPy, rows sorted by nominal distance, longest first).
+class Front(NamedTuple):
+    """The reported front of a search and its estimates (NumPy, members sorted by nominal distance,
+    longest first): what :func:`optimize` returns and :func:`run_optimization` writes.
 
     Attributes:
-        rows: rows of the reported population, ``int[m]``.
-        X: designs ``float[m, 14]``.
-        search: :class:`~discus_jax.objectives.Robustness` the members were selected with.
+        rows: rows of the members in the final population, ``int[m]``.
+        X: designs ``float[m, 14]`` (Table 1 units).
+        search: :class:`~discus_jax.robustness.Robustness` the members were selected with.
         fresh: the fresh re-evaluation (``final_samples`` perturbations, independent keys), or ``None``.
         fresh_front: ``bool[m]``, non-dominated on (distance, fresh F2) (all True without ``fresh``).
-        sweet: row of the sweet spot (the knee of the fresh front).
+        sweet: member index of the sweet spot (the knee of the fresh front; -1 for an empty front).
         final_samples: n of ``fresh`` (0: none).
         trajectories: trajectories the re-evaluation simulated.
+        history: per generation (0 = initial population), the rows of ``history.csv``
+            (:data:`HISTORY_COLUMNS`).
+        population: the final :class:`~discus_jax.search.Population` (the front is its feasible
+            non-dominated part).
     """
 
     rows: np.ndarray
@@ -89,11 +95,18 @@ class FrontEstimates(NamedTuple):
     sweet: int
     final_samples: int
     trajectories: int
+    history: list | None = None
+    population: Population | None = None
 
     @property
     def reported(self) -> Robustness:
         """The estimates to report: fresh when there are, else the search's."""
         return self.search if self.fresh is None else self.fresh
+
+    @property
+    def sweet_spot(self) -> np.ndarray | None:
+        """The sweet spot's design ``float[14]`` (None for an empty front)."""
+        return None if self.sweet < 0 else self.X[self.sweet]
 
     def gap(self) -> dict | None:
         """Selection-time vs fresh F2 over the front: mean ratio fresh / search and mean difference [m]."""
@@ -111,8 +124,7 @@ class FrontEstimates(NamedTuple):
 def planned_trajectories(cfg: OptimizeConfig) -> tuple[int, int]:
     """``(search, final_max)``: trajectories of the whole search as ``history.csv`` counts them
     (initial population included), and the most the final re-evaluation can take (a front of ``pop``)."""
-    alg = ALGORITHMS[cfg.algorithm](cfg, jnp.asarray(GA_LOW), jnp.asarray(GA_HIGH))
-    per_gen = _per_generation(cfg, alg.num_offspring)
+    per_gen = _per_generation(cfg, cfg.search().num_offspring)
     search = int(cfg.pop) * (1 + int(cfg.mc_samples)) + int(cfg.generations) * per_gen
     final = int(cfg.pop) * (1 + int(cfg.final_samples)) if int(cfg.final_samples) else 0
     return search, final
@@ -124,7 +136,8 @@ def _per_generation(cfg: OptimizeConfig, num_offspring: int) -> int:
 
 
 class Optimizer:
-    """Holds the jitted pieces of one configuration. ``state`` is a pytree checkpointed whole.
+    """Holds the jitted pieces of one configuration. ``state`` (a :class:`~discus_jax.search.SearchState`)
+    is a pytree checkpointed whole.
 
     ``evaluate`` / ``final_evaluate``: robust evaluators ``(X float[m, 14], key) -> Robustness``
     with ``mc_samples`` and ``final_samples`` perturbations (built from ``cfg`` when not given).
@@ -142,7 +155,7 @@ class Optimizer:
         self._alg_key, self._eval_key = jax.random.split(root)
         self._resample_key = jax.random.fold_in(root, _RESAMPLE_TAG)
         self._final_key = jax.random.fold_in(root, _FINAL_TAG)
-        self.algorithm = ALGORITHMS[cfg.algorithm](cfg, self.low, self.high)
+        self.algorithm = self.cfg.search()
 
     def _evaluator(self, n: int, sobol_seed: int, crn: bool = False):
         cfg = self.cfg
@@ -152,11 +165,10 @@ class Optimizer:
             cfg.conditions,
             self._model,
             n=n,
-            sampler=cfg.sampler,
+            sampler=cfg.sampler_object(sobol_seed),
             crn=crn,
-            sobol_seed=sobol_seed,
             solver=cfg.solver(),
-            backend=cfg.backend,
+            backend=cfg.backend_object(),
             t_max=float(cfg.t_max),
             dtype=self.dtype,
         )
@@ -190,26 +202,26 @@ class Optimizer:
             X = np.asarray(X, dtype=self.dtype)
         return self.evaluate(X, key)
 
-    def init_state(self):
-        X0 = self.algorithm.init(self._alg_key)
+    def init_state(self) -> SearchState:
+        X0 = self.algorithm.init(self._alg_key, self.low, self.high)
         F, cv, aux = objectives(self._rob(X0, self.search_key(0)))
         return self.algorithm.initial_state(self._alg_key, X0, F, cv, aux)
 
-    def step(self, state, generation: int):
+    def step(self, state: SearchState, generation: int) -> SearchState:
         """One generation: ask, (survivors' resampling), evaluate, tell."""
-        X = self.algorithm.ask(state)
+        X = self.algorithm.ask(state, self.low, self.high)
         if self.cfg.resample_survivors:
-            pop = self.algorithm.population(state)
+            pop = state.population
             pooled = pool_robustness(pop.aux, self._rob(pop.X, self.resample_key(generation)))
             F, cv, aux = objectives(pooled)
             F, cv = pareto.sanitize(F, cv)
-            state = self.algorithm.with_population(state, pop._replace(F=F, cv=cv, aux=aux))
+            state = state._replace(population=pop._replace(F=F, cv=cv, aux=aux))
         F, cv, aux = objectives(self._rob(X, self.search_key(generation)))
         return self.algorithm.tell(state, X, F, cv, aux)
 
-    def population(self, state) -> Population:
-        """The population whose front is reported (NSGA-II population or CMA-ES archive)."""
-        return self.algorithm.population(state)
+    def population(self, state: SearchState) -> Population:
+        """The population whose front is reported (NSGA-II's and ARGA's parents, the CMA-ES archive)."""
+        return state.population
 
     def state_template(self):
         return jax.eval_shape(self.init_state)
@@ -224,7 +236,7 @@ class Optimizer:
         """Trajectories simulated by the search up to and including ``generation``."""
         return self.initial_evaluations() + generation * self.evaluations_per_generation()
 
-    def final_estimates(self, state) -> FrontEstimates:
+    def final_estimates(self, state, history: list | None = None) -> Front:
         """The feasible non-dominated front of the final population, re-evaluated with
         ``final_samples`` fresh perturbations (key :attr:`final_key`); sweet spot on the fresh values."""
         pop = self.population(state)
@@ -239,7 +251,7 @@ class Optimizer:
         n = int(self.cfg.final_samples)
         fresh, fresh_front, traj = None, np.ones(len(idx), bool), 0
         if n and len(idx):
-            fresh = evaluate_batched(self.final_evaluate, X[idx].astype(np.float32), self.final_key, FINAL_BATCH)
+            fresh = self.final_evaluate.batched(X[idx].astype(np.float32), self.final_key, FINAL_BATCH)
             traj = (-(-len(idx) // FINAL_BATCH)) * FINAL_BATCH * (1 + n)
         rep = search if fresh is None else fresh
         sweet = -1
@@ -247,7 +259,8 @@ class Optimizer:
             Ff = np.stack([-np.asarray(search.distance, float), np.asarray(rep.f2, float)], axis=1)
             fresh_front = np.asarray(pareto.pareto_mask(jnp.asarray(Ff), jnp.zeros(len(idx))))
             sweet = sweet_spot_index(jnp.asarray(Ff), jnp.zeros(len(idx)))
-        return FrontEstimates(idx, X[idx], search, fresh, fresh_front, sweet, n if fresh is not None else 0, traj)
+        final_n = n if fresh is not None else 0
+        return Front(idx, X[idx], search, fresh, fresh_front, sweet, final_n, traj, history, pop)
 
 
 def front_metrics(pop: Population):
@@ -260,6 +273,65 @@ def front_metrics(pop: Population):
     Ff = jnp.asarray(np.where(feas[:, None], F, np.inf))
     hv = float(pareto.hypervolume_2d(Ff, jnp.asarray(HV_REF, Ff.dtype)))
     return hv, float(-F[feas, 0].min()), float(F[feas, 1].min())
+
+
+def _generations(opt: Optimizer, state, gen: int, history: list, wall0: float, progress, after_generation=None):
+    """Generations ``gen + 1 .. cfg.generations`` from ``state``: history rows appended, a progress line
+    per generation, ``after_generation(state, gen, wall)`` after each (checkpoints; True stops early).
+    Returns ``(state, gen, finished)``."""
+    n_gen = int(opt.cfg.generations)
+    per_gen = opt.evaluations_per_generation()
+    t_start = time.perf_counter()
+    last = t_start
+    gen_times: list[float] = []  # per-generation wall times (the first includes compilation)
+    while gen < n_gen:
+        gen += 1
+        state = opt.step(state, gen)
+        hv, bd, bf2 = front_metrics(opt.population(state))
+        now = time.perf_counter()
+        wall = wall0 + (now - t_start)
+        history.append([gen, hv, bd, -bd, bf2, opt.evaluations_after(gen), wall])
+        gen_times.append(now - last)
+        last = now
+        stop = after_generation is not None and after_generation(state, gen, wall)
+        if progress is not None:
+            recent = gen_times[1:][-10:] or gen_times
+            mean_t = sum(recent) / len(recent)
+            eps = per_gen / mean_t if mean_t > 0 else float("nan")
+            eta = (n_gen - gen) * mean_t
+            progress(
+                f"gen {gen:4d}/{n_gen}  {eps:9,.0f} traj/s  ETA {_fmt_time(eta)}  "
+                f"best {bd:6.2f} m  min F2 {bf2:5.3f} m  HV {hv:8.2f}"
+            )
+        if stop and gen < n_gen:
+            return state, gen, False
+    return state, gen, True
+
+
+def _initial(opt: Optimizer):
+    """``(state, history, wall)`` of generation 0 (the evaluated initial population)."""
+    t0 = time.perf_counter()
+    state = opt.init_state()
+    hv, bd, bf2 = front_metrics(opt.population(state))
+    wall0 = time.perf_counter() - t0
+    return state, [[0, hv, bd, -bd, bf2, opt.evaluations_after(0), wall0]], wall0
+
+
+def _final(opt: Optimizer, state, history: list, progress) -> tuple[Front, float]:
+    if progress is not None and opt.cfg.final_samples:
+        progress(f"re-evaluating the final front with {opt.cfg.final_samples} fresh perturbations per member")
+    t0 = time.perf_counter()
+    front = opt.final_estimates(state, history)  # every process takes part (a collective evaluation)
+    return front, time.perf_counter() - t0
+
+
+def optimize(cfg: OptimizeConfig, *, progress: Callable[[str], None] | None = None) -> Front:
+    """Run one search in memory and return its :class:`Front`, re-estimated on fresh samples
+    (no files: :func:`run_optimization` writes, checkpoints and resumes a run folder)."""
+    opt = Optimizer(cfg)
+    state, history, wall0 = _initial(opt)
+    state, _, _ = _generations(opt, state, 0, history, wall0, progress)
+    return _final(opt, state, history, progress)[0]
 
 
 def run_optimization(
@@ -285,66 +357,39 @@ def run_optimization(
     if not lead:
         progress = None
     opt = optimizer or Optimizer(cfg)
-    from_checkpoint = resume and checkpoint.has_checkpoint(out)
-    if from_checkpoint:
-        state, gen, history, wall0 = checkpoint.load_checkpoint(out, opt.state_template())
+    if resume and checkpoint.has_checkpoint(out):
+        state, gen, history, wall0 = checkpoint.load_checkpoint(out, opt.state_template(), opt.algorithm)
     else:
         if lead and not resume:
             checkpoint.prepare_out_dir(out)
             outputs.write_run_json(out, cfg)
-        t0 = time.perf_counter()
-        state = opt.init_state()
-        hv, bd, bf2 = front_metrics(opt.population(state))
-        wall0 = time.perf_counter() - t0
+        state, history, wall0 = _initial(opt)
         gen = 0
-        history = [[0, hv, bd, -bd, bf2, opt.evaluations_after(0), wall0]]
         if lead:
             checkpoint.save_checkpoint(out, state, 0, history, wall0, len(HISTORY_COLUMNS))
-    n_gen = int(cfg.generations)
-    per_gen = opt.evaluations_per_generation()
-    t_start = time.perf_counter()
-    last = t_start
-    gen_times: list[float] = []  # per-generation wall times (the first includes compilation)
-    while gen < n_gen:
-        gen += 1
-        state = opt.step(state, gen)
-        hv, bd, bf2 = front_metrics(opt.population(state))
-        now = time.perf_counter()
-        wall = wall0 + (now - t_start)
-        history.append([gen, hv, bd, -bd, bf2, opt.evaluations_after(gen), wall])
-        gen_times.append(now - last)
-        last = now
-        if lead and (gen % int(cfg.checkpoint_every) == 0 or gen == n_gen):
-            checkpoint.save_checkpoint(out, state, gen, history, wall, len(HISTORY_COLUMNS))
-        if progress is not None:
-            recent = gen_times[1:][-10:] or gen_times
-            mean_t = sum(recent) / len(recent)
-            eps = per_gen / mean_t if mean_t > 0 else float("nan")
-            eta = (n_gen - gen) * mean_t
-            progress(
-                f"gen {gen:4d}/{n_gen}  {eps:9,.0f} traj/s  ETA {_fmt_time(eta)}  "
-                f"best {bd:6.2f} m  min F2 {bf2:5.3f} m  HV {hv:8.2f}"
-            )
-        if stop_after is not None and gen >= stop_after and gen < n_gen:
-            return state, history, None
-    if progress is not None and cfg.final_samples:
-        progress(f"re-evaluating the final front with {cfg.final_samples} fresh perturbations per member")
-    t0 = time.perf_counter()
-    est = opt.final_estimates(state)  # every process takes part (a collective evaluation)
-    t_final = time.perf_counter() - t0
+
+    def after_generation(state, g, wall):
+        if lead and (g % int(cfg.checkpoint_every) == 0 or g == int(cfg.generations)):
+            checkpoint.save_checkpoint(out, state, g, history, wall, len(HISTORY_COLUMNS))
+        return stop_after is not None and g >= stop_after
+
+    state, gen, finished = _generations(opt, state, gen, history, wall0, progress, after_generation)
+    if not finished:
+        return state, history, None
+    front, t_final = _final(opt, state, history, progress)
     if not lead:
         return state, history, None
-    sweet = outputs.write_outputs(out, cfg, est, opt.population(state), history)
+    sweet = outputs.write_outputs(out, cfg, front, opt.population(state), history)
     meta_path = out / checkpoint.RUN_JSON
     meta = json.loads(meta_path.read_text())
     meta["finished"] = time.strftime("%Y-%m-%dT%H:%M:%S%z")
     meta["wall_time_s"] = history[-1][-1]
     meta["final_reevaluation"] = {
-        "samples": est.final_samples,
-        "members": int(len(est.rows)),
-        "trajectories": est.trajectories,
+        "samples": front.final_samples,
+        "members": int(len(front.rows)),
+        "trajectories": front.trajectories,
         "wall_time_s": t_final,
-        "f2_gap": est.gap(),
+        "f2_gap": front.gap(),
     }
     checkpoint.atomic_write_text(meta_path, json.dumps(meta, indent=2) + "\n")
     return state, history, sweet

@@ -164,12 +164,21 @@ class Native(Backend):
     def why_not(self, aero, solver, dtype) -> str | None:
         return _native.unsupported_reason(aero, solver=solver, dtype=dtype) or _native.unavailable_reason(dtype)
 
+    def resolve(self, aero, solver, dtype) -> Backend:
+        """``self``; ``ValueError`` for a configuration the kernel does not integrate, and
+        :class:`~discus_jax.native.NativeUnavailable` (saying why) where it does not build."""
+        why = _native.unsupported_reason(aero, solver=solver, dtype=dtype)
+        if why:
+            raise ValueError(f"backend {self!r}: {why}")
+        _native.build.load(np.dtype(dtype).name)
+        return self
+
     def flights(self, x, conditions, aero, *, solver, t_max) -> Flight:
         return _native.native_flight(x, conditions, aero, solver=solver, t_max=t_max, threads=self.threads)
 
     def compile(self, fn: Callable) -> Callable:
-        run = jax.jit(fn)
-        return Compiled(fn, run)
+        # the JAX side (design in SI, the throws' curves and steps, the statistics) with XLA:CPU's options
+        return Compiled(fn, jax.jit(fn, compiler_options=sharding.cpu_compiler_options()))
 
     @property
     def n_devices(self) -> int:

@@ -14,10 +14,10 @@ distance** ``E[FD_i 1{g1_i > 0}]`` (a foul scores 0 m), each with a standard err
 The one path, in three composable pieces that every caller uses (the optimizer's jitted
 evaluator, the fresh re-estimations, refine, sensitivity and the studies):
 
-1. :func:`perturbations` — ``δ: float[pop, n, 14]`` from a sampler object
-   (:class:`MonteCarlo`, the seed's; :class:`SobolShift`, randomized QMC;
-   :class:`LatinHypercube`), optionally common to all candidates (``crn``);
-2. :func:`perturbed_designs` and a batch of flights, read as :class:`Throws`
+1. :func:`~discus_jax.samplers.perturbations` — ``δ: float[pop, n, 14]`` from a sampler object
+   (:mod:`discus_jax.samplers`: ``MonteCarlo``, the seed's; ``SobolShift``, randomized QMC;
+   ``LatinHypercube``), optionally common to all candidates (``crn``);
+2. :func:`~discus_jax.samplers.perturbed_designs` and a batch of flights, read as :class:`Throws`
    (``[..., 1 + n]``: index 0 the nominal throw);
 3. :func:`robustness_stats` — :class:`Robustness`, with standard errors by a method object:
    :class:`DeltaMethod` (analytic, the default) or :class:`Bootstrap` (resampling the n
@@ -36,10 +36,8 @@ perturbed distance and the expected legal distance ``sd / √n``; the foul fract
 from __future__ import annotations
 
 import dataclasses
-import functools
-import warnings
 from collections.abc import Callable
-from typing import Any, ClassVar, NamedTuple
+from typing import Any, NamedTuple
 
 import jax
 import jax.numpy as jnp
@@ -50,9 +48,21 @@ from . import aero as _aero
 from .batch import Auto, Backend
 from .defaults import BATCH_DTYPE, MC_SAMPLES
 from .objectives import f2 as _f2
+from .samplers import (
+    SAMPLERS,
+    LatinHypercube,
+    MonteCarlo,
+    Sampler,
+    SobolShift,
+    check_samples,
+    perturbations,
+    perturbed_designs,
+    sampler_from_name,
+    sobol_base,
+)
 from .solvers import DEFAULT_SOLVER
 from .throw import DEFAULT_T_MAX, default_aero
-from .variables import MC_HALF_WIDTH, N_VARS, Conditions, InputError
+from .variables import N_VARS, Conditions
 
 __all__ = [
     "SAMPLERS",
@@ -67,6 +77,8 @@ __all__ = [
     "Throws",
     "check_samples",
     "evaluate",
+    "evaluate_batched",
+    "fly",
     "make_robust_evaluator",
     "perturbations",
     "perturbed_designs",
@@ -75,93 +87,6 @@ __all__ = [
     "sampler_from_name",
     "sobol_base",
 ]
-
-# ----------------------------------------------------------------------------- samplers
-
-
-@functools.lru_cache(maxsize=16)
-def sobol_base(n: int, seed: int) -> np.ndarray:
-    """Scrambled Sobol' points ``float[n, 14]`` in [0, 1) (NumPy; computed once per (n, seed))."""
-    from scipy.stats import qmc
-
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")  # n not a power of 2: balance warning
-        pts = qmc.Sobol(d=N_VARS, scramble=True, rng=np.random.default_rng(seed)).random(n)
-    pts.setflags(write=False)
-    return pts
-
-
-@dataclasses.dataclass(frozen=True)
-class MonteCarlo:
-    """Independent uniform draws (the seed, section 4.4)."""
-
-    name: ClassVar[str] = "mc"
-
-    def unit(self, key, m: int, n: int, dtype):
-        """``float[m, n, 14]`` in [0, 1)."""
-        return jax.random.uniform(key, (m, n, N_VARS), dtype)
-
-
-@dataclasses.dataclass(frozen=True)
-class SobolShift:
-    """The scrambled Sobol' set of n points (:func:`sobol_base` with scramble ``seed``) with an
-    independent Cranley-Patterson random shift per row, ``u = (base + s) mod 1`` (randomized QMC)."""
-
-    seed: int = 0
-    name: ClassVar[str] = "sobol"
-
-    def unit(self, key, m: int, n: int, dtype):
-        shift = jax.random.uniform(key, (m, 1, N_VARS), dtype)
-        return jnp.mod(jnp.asarray(sobol_base(int(n), int(self.seed)), dtype)[None] + shift, 1.0)
-
-
-@dataclasses.dataclass(frozen=True)
-class LatinHypercube:
-    """A Latin hypercube per row: a random permutation of the n strata per variable, jittered."""
-
-    name: ClassVar[str] = "lhs"
-
-    def unit(self, key, m: int, n: int, dtype):
-        kp, ku = jax.random.split(key)
-        perm_keys = jax.random.split(kp, m * N_VARS)
-        strata = jax.vmap(lambda k: jax.random.permutation(k, n))(perm_keys)  # [m*14, n]
-        strata = strata.reshape(m, N_VARS, n).transpose(0, 2, 1).astype(dtype)
-        return (strata + jax.random.uniform(ku, (m, n, N_VARS), dtype)) / n
-
-
-Sampler = MonteCarlo | SobolShift | LatinHypercube
-#: The perturbation samplers by the names the command line and ``run.json`` use.
-SAMPLERS: dict[str, type[Sampler]] = {s.name: s for s in (MonteCarlo, SobolShift, LatinHypercube)}
-
-
-def sampler_from_name(name: str, seed: int = 0) -> Sampler:
-    """The sampler for a name in :data:`SAMPLERS` (``seed``: the Sobol' scramble); InputError otherwise."""
-    if name not in SAMPLERS:
-        raise InputError(f"--sampler = {name!r}: valid values are {', '.join(SAMPLERS)}")
-    return SobolShift(seed=int(seed)) if name == SobolShift.name else SAMPLERS[name]()
-
-
-def check_samples(n) -> int:
-    """The one validation of a sample count n of eq (18) (InputError naming the flag)."""
-    if isinstance(n, bool) or int(n) != n or int(n) < 2:
-        raise InputError(f"--mc-samples = {n}: valid range is [2, inf) (eq 18 divides by n - 1)")
-    return int(n)
-
-
-def perturbations(key, pop: int, n: int, sampler: Sampler = MonteCarlo(), *, crn: bool = False, dtype=jnp.float32):
-    """δ in [-1, 1]: ``float[pop, n, 14]`` (traceable). With ``crn`` all ``pop`` rows share one δ set."""
-    u = sampler.unit(key, 1 if crn else pop, n, dtype)
-    d = 2.0 * u - 1.0
-    return jnp.broadcast_to(d, (pop, n, N_VARS))
-
-
-def perturbed_designs(x, delta, xp=jnp):
-    """``float[pop, 1 + n, 14]``: each candidate of ``x: float[pop, 14]`` (row 0) followed by its
-    perturbed designs ``x + δ ⊙ h`` (``delta: float[pop, n, 14]``). ``xp``: jax.numpy (traceable)
-    or numpy (host arrays)."""
-    half = xp.asarray(MC_HALF_WIDTH, delta.dtype)
-    return xp.concatenate([x[:, None, :], x[:, None, :] + delta * half], axis=1)
-
 
 # ----------------------------------------------------------------------------- throws and statistics
 
@@ -401,20 +326,22 @@ class RobustEvaluator:
     def __call__(self, x, key) -> Robustness:
         return self.fn(x, key)
 
-    def batched(self, X, key, batch: int) -> Robustness:
-        """The rows of ``X: float[m, 14]`` in calls of ``batch`` rows (one compiled shape; the last
-        padded), call ``b`` with key ``fold_in(key, b)``; NumPy arrays of the ``m`` rows."""
-        X = np.asarray(X)
-        m = len(X)
-        if m == 0:
-            raise ValueError("RobustEvaluator.batched: no rows")
-        pad = (-m) % batch
-        Xp = np.concatenate([X, np.repeat(X[:1], pad, axis=0)]) if pad else X
-        parts = [
-            jax.tree_util.tree_map(np.asarray, self(Xp[b * batch : (b + 1) * batch], jax.random.fold_in(key, b)))
-            for b in range(len(Xp) // batch)
-        ]
-        return jax.tree_util.tree_map(lambda *a: np.concatenate(a)[:m], *parts)
+
+def evaluate_batched(evaluate: Callable, X, key, batch: int) -> Robustness:
+    """A robust evaluator (``(X, key) -> Robustness``, e.g. :func:`make_robust_evaluator`'s) on the rows
+    of ``X: float[m, 14]`` in calls of ``batch`` rows (one compiled shape; the last padded), call
+    ``b`` with key ``fold_in(key, b)``; NumPy arrays of the ``m`` rows."""
+    X = np.asarray(X)
+    m = len(X)
+    if m == 0:
+        raise ValueError("evaluate_batched: no rows")
+    pad = (-m) % batch
+    Xp = np.concatenate([X, np.repeat(X[:1], pad, axis=0)]) if pad else X
+    parts = [
+        jax.tree_util.tree_map(np.asarray, evaluate(Xp[b * batch : (b + 1) * batch], jax.random.fold_in(key, b)))
+        for b in range(len(Xp) // batch)
+    ]
+    return jax.tree_util.tree_map(lambda *a: np.concatenate(a)[:m], *parts)
 
 
 def make_robust_evaluator(

@@ -40,6 +40,7 @@ __all__ = [
     "batch_mesh",
     "check_chunk",
     "compiler_options",
+    "cpu_compiler_options",
     "init_distributed",
     "map_sharded",
     "replicated_call",
@@ -79,6 +80,11 @@ def batch_mesh(devices=None) -> Mesh:
 #: it reassociates the Kahan-compensated state sums, which float32 throws at the smallest step
 #: (tens of thousands of steps) need.
 XLA_CPU_OPTIONS = {"xla_cpu_prefer_vector_width": 512}
+
+
+def cpu_compiler_options() -> dict | None:
+    """:data:`XLA_CPU_OPTIONS` when JAX's default backend is the CPU, else None."""
+    return dict(XLA_CPU_OPTIONS) if jax.default_backend() == "cpu" else None
 
 
 def compiler_options(mesh: Mesh) -> dict | None:

@@ -85,6 +85,7 @@ class StepRule(NamedTuple):
     tumble_halvings: int = 2
 
 
+#: The default per-throw step rule (``InertialLawsonRK4(step=AUTO_STEP)``, the default solver's).
 AUTO_STEP = StepRule()
 
 #: A step resolves a throw when, at release, the attitude turns by at most this much per

@@ -108,10 +108,15 @@ VARIABLES: tuple[Variable, ...] = (
     Variable("w", "w", "--w", "mm", "width (diameter)", 180.0, 182.0, 0.1, _MM),
 )
 
+#: The number of design variables (Table 1).
 N_VARS = len(VARIABLES)
+#: The 14 variables' names, in the order of every design vector.
 NAMES: tuple[str, ...] = tuple(v.name for v in VARIABLES)
+#: Lower bounds of the GA search box (Table 1 units).
 GA_LOW = np.array([v.ga_low for v in VARIABLES])
+#: Upper bounds of the GA search box (Table 1 units).
 GA_HIGH = np.array([v.ga_high for v in VARIABLES])
+#: Table 1's "Ranges for MC": the half-widths of a thrower's errors (Table 1 units).
 MC_HALF_WIDTH = np.array([v.mc_half_width for v in VARIABLES])
 SI_SCALE = np.array([v.si_scale for v in VARIABLES])
 

@@ -17,7 +17,8 @@ jax.config.update("jax_platforms", "cpu")
 jax.config.update("jax_num_cpu_devices", 2)
 jax.config.update("jax_enable_x64", True)
 
-from discus_jax.batch import init_distributed, make_batch_simulator  # noqa: E402
+from discus_jax.batch import make_batch_simulator  # noqa: E402
+from discus_jax.sharding import init_distributed  # noqa: E402
 
 init_distributed(coordinator_address=f"127.0.0.1:{port}", num_processes=nproc, process_id=pid)
 

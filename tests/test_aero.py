@@ -17,6 +17,7 @@ import numpy as np
 import pytest
 
 from discus_jax import aero, throw, variables
+from discus_jax.throw import While
 from discus_jax.variables import InputError
 
 HEADER = "d_fca_mm,r_mr_mm,thk_mm,w_mm,aoa_deg,cd,cl,cm"
@@ -251,7 +252,7 @@ def user_runs(tmp_path_factory):
         ):
             if which == "user":
                 assert model.table.geometry.shape == (1, 4)
-            f = jax.jit(lambda x, m=model: throw.simulate(x, aero=m, loop="while"))
+            f = jax.jit(lambda x, m=model: throw.simulate(x, aero=m, loop=While()))
             rs = [jax.tree_util.tree_map(np.asarray, f(x)) for x in xs]
             out[method, which] = jax.tree_util.tree_map(lambda *a: np.stack(a), *rs)
     return out

@@ -1,9 +1,10 @@
-"""Tests for `discus_jax.optimize.arga` (real-coded adaptive-range GA).
+"""Tests for `discus_jax.search.arga` (real-coded adaptive-range GA).
 
 Convergence on ZDT1/ZDT2 (Zitzler, Deb & Thiele 2000) and Deb's constrained CONSTR problem
 against their analytic fronts (hypervolumes cross-checked with moocore); the range adaptation
 (estimated from the right individuals, moving to the optimal region, confining the offspring);
-determinism, ask/tell = run, shapes, dtypes, bounds, validation.
+determinism, shapes, dtypes, bounds, validation (the ask/tell protocol and `run` are the search
+base's, tested in test_nsga2.py).
 """
 
 import math
@@ -15,7 +16,8 @@ import numpy as np
 import pytest
 from jax.scipy.special import ndtri
 
-from discus_jax.optimize import arga, pareto
+from discus_jax import pareto
+from discus_jax.search import ARGA, arga
 
 F32 = jnp.float32
 
@@ -87,18 +89,19 @@ def test_zdt_hypervolume(problem, hv_true):
     """d = 30, pop 100, 250 generations: within 2 % of the true front's hypervolume (100 points
     cannot exceed about 99.3 % of it), far from it at the start."""
     n_var = 30
-    cfg = arga.ARGAConfig(pop_size=100)
-    state, hv = arga.run(jax.random.key(0), problem, jnp.zeros(n_var, F32), jnp.ones(n_var, F32), cfg, 250, _REF)
+    state, hv = ARGA(pop_size=100).run(
+        jax.random.key(0), problem, jnp.zeros(n_var, F32), jnp.ones(n_var, F32), 250, _REF
+    )
     hv = np.asarray(hv)
     assert hv.shape == (251,)
     ratio = hv[-1] / hv_true
     print(f"{problem.__name__} HV ratio {ratio:.5f}")
     assert 0.98 <= ratio <= 1.0
     assert hv[0] < 0.7 * hv_true
-    F = np.asarray(state.F, float)
+    F = np.asarray(state.population.F, float)
     np.testing.assert_allclose(hv[-1], moocore.hypervolume(F, ref=[1.1, 1.1]), rtol=1e-5)
-    assert int(state.generation) == 250 and bool(state.adapted)
-    X = np.asarray(state.X)
+    assert int(state.generation) == 250 and bool(state.extra.adapted)
+    X = np.asarray(state.population.X)
     assert X.dtype == np.float32 and X.min() >= 0.0 and X.max() <= 1.0
     # on the Pareto set: x_{2..30} at (or very near) 0
     assert np.median(X[:, 1:]) < 1e-3
@@ -106,9 +109,8 @@ def test_zdt_hypervolume(problem, hv_true):
 
 @pytest.fixture(scope="module")
 def constr_run():
-    cfg = arga.ARGAConfig(pop_size=80)
     low, high = jnp.array([0.1, 0.0], F32), jnp.array([1.0, 5.0], F32)
-    return arga.run(jax.random.key(3), _constr, low, high, cfg, 100, _REF_CONSTR)
+    return ARGA(pop_size=80).run(jax.random.key(3), _constr, low, high, 100, _REF_CONSTR)
 
 
 def test_constrained_hypervolume(constr_run):
@@ -116,13 +118,14 @@ def test_constrained_hypervolume(constr_run):
     ratio = float(hv[-1]) / _HV_CONSTR
     print(f"CONSTR HV ratio {ratio:.5f}")
     assert 0.98 <= ratio <= 1.0
-    cv = np.asarray(state.cv)
+    pop = state.population
+    cv = np.asarray(pop.cv)
     assert (cv == 0).all()
-    X = np.asarray(state.X)
+    X = np.asarray(pop.X)
     assert (X[:, 1] + 9 * X[:, 0] >= 6 - 1e-5).all() and (-X[:, 1] + 9 * X[:, 0] >= 1 - 1e-5).all()
-    ok = np.asarray(state.cv) <= 0
+    ok = cv <= 0
     np.testing.assert_allclose(
-        float(hv[-1]), moocore.hypervolume(np.asarray(state.F, float)[ok], ref=[1.1, 10.0]), rtol=1e-5
+        float(hv[-1]), moocore.hypervolume(np.asarray(pop.F, float)[ok], ref=[1.1, 10.0]), rtol=1e-5
     )
 
 
@@ -134,12 +137,12 @@ def test_range_adaptation_moves_to_the_optimal_region():
     centre on 0.7 with a spread far below the initial one (σ ≈ 0.29 of a uniform [0, 1]) for
     x_{2..d}, and stay wide along x_1 (the front spans it)."""
     n_var = 8
-    cfg = arga.ARGAConfig(pop_size=60, adapt_every=5)
+    alg = ARGA(pop_size=60, adapt_every=5)
     low, high = jnp.zeros(n_var, F32), jnp.ones(n_var, F32)
-    state, _ = arga.run(jax.random.key(7), _zdt1_shifted, low, high, cfg, 100)
-    mu, sigma = map(np.asarray, arga.search_range(state, low, high, cfg))
+    state, _ = alg.run(jax.random.key(7), _zdt1_shifted, low, high, 100)
+    mu, sigma = map(np.asarray, alg.search_range(state.extra, low, high))
     print("mu", mu.round(4), "sigma", sigma.round(4))
-    assert bool(state.adapted)
+    assert bool(state.extra.adapted)
     assert np.abs(mu[1:] - _SHIFT).max() < 0.03
     assert sigma[1:].max() < 0.05
     assert 0.3 < mu[0] < 0.7 and sigma[0] > 0.2
@@ -149,36 +152,36 @@ def test_range_is_estimated_from_the_best_survivors():
     """With adapt_every = 1 a single `tell` sets mean/std to the statistics of the n_t best of
     parents ∪ offspring (by `pareto.survival`), not of the whole population."""
     rng = np.random.default_rng(0)
-    cfg = arga.ARGAConfig(pop_size=20, adapt_every=1, top_frac=0.25)
+    alg = ARGA(pop_size=20, adapt_every=1, top_frac=0.25)
     X0 = rng.random((20, 3)).astype(np.float32)
     Xo = rng.random((20, 3)).astype(np.float32)
     F0, Fo = _zdt1(jnp.asarray(X0))[0], _zdt1(jnp.asarray(Xo))[0]
-    s0 = arga.initial_state(jax.random.key(0), X0, F0)
-    assert not bool(s0.adapted)
-    s1 = arga.tell(s0, Xo, Fo, None, cfg)
-    assert bool(s1.adapted) and cfg.num_top == 5
+    s0 = alg.initial_state(jax.random.key(0), X0, F0)
+    assert not bool(s0.extra.adapted)
+    s1 = alg.tell(s0, Xo, Fo, None)
+    assert bool(s1.extra.adapted) and alg.num_top == 5
     Xall = np.concatenate([X0, Xo])
     idx = np.asarray(pareto.survival(jnp.concatenate([F0, Fo]), jnp.zeros(40, F32), 20))
     best = Xall[idx[:5]]
-    np.testing.assert_allclose(np.asarray(s1.mean), best.mean(0), rtol=1e-5)
-    np.testing.assert_allclose(np.asarray(s1.std), best.std(0, ddof=1), rtol=1e-5)
-    np.testing.assert_array_equal(np.asarray(s1.X), Xall[idx])
+    np.testing.assert_allclose(np.asarray(s1.extra.mean), best.mean(0), rtol=1e-5)
+    np.testing.assert_allclose(np.asarray(s1.extra.std), best.std(0, ddof=1), rtol=1e-5)
+    np.testing.assert_array_equal(np.asarray(s1.population.X), Xall[idx])
     # and not the population's statistics
-    assert np.abs(np.asarray(s1.mean) - Xall[idx].mean(0)).max() > 1e-3
+    assert np.abs(np.asarray(s1.extra.mean) - Xall[idx].mean(0)).max() > 1e-3
 
 
 def test_adapt_every_schedule():
-    cfg = arga.ARGAConfig(pop_size=10, adapt_every=3)
+    alg = ARGA(pop_size=10, adapt_every=3)
     low, high = jnp.zeros(2, F32), jnp.ones(2, F32)
-    X = arga.init(jax.random.key(0), low, high, cfg)
-    state = arga.initial_state(jax.random.key(1), X, _zdt1(X)[0])
-    means = [np.asarray(state.mean)]
+    X = alg.init(jax.random.key(0), low, high)
+    state = alg.initial_state(jax.random.key(0), X, _zdt1(X)[0])
+    means = [np.asarray(state.extra.mean)]
     flags = []
     for _ in range(7):
-        Xo, _ = arga.ask(state, low, high, cfg)
-        state = arga.tell(state, Xo, _zdt1(Xo)[0], None, cfg)
-        means.append(np.asarray(state.mean))
-        flags.append(bool(state.adapted))
+        Xo = alg.ask(state, low, high)
+        state = alg.tell(state, Xo, _zdt1(Xo)[0], None)
+        means.append(np.asarray(state.extra.mean))
+        flags.append(bool(state.extra.adapted))
     assert flags == [False, False, True, True, True, True, True]
     changed = [not np.array_equal(means[i], means[i - 1]) for i in range(1, 8)]
     assert changed == [False, False, True, False, False, True, False]
@@ -187,18 +190,18 @@ def test_adapt_every_schedule():
 def test_offspring_confined_to_the_adapted_range():
     """Once adapted, every offspring lies in μ ± z_ε σ (or on a GA bound it was clipped to);
     before, offspring cover the box."""
-    cfg = arga.ARGAConfig(pop_size=200, tail_prob=1e-3)
+    alg = ARGA(pop_size=200, tail_prob=1e-3)
     low, high = -jnp.ones(4, F32), jnp.ones(4, F32)
-    X = arga.init(jax.random.key(0), low, high, cfg)
-    state = arga.initial_state(jax.random.key(1), X, _zdt1(X)[0])
-    Xo, _ = arga.ask(state, low, high, cfg)
+    X = alg.init(jax.random.key(0), low, high)
+    state = alg.initial_state(jax.random.key(0), X, _zdt1(X)[0])
+    Xo = alg.ask(state, low, high)
     assert float(jnp.min(Xo)) < -0.9 and float(jnp.max(Xo)) > 0.9
     mean = jnp.array([0.5, -0.2, 0.0, 0.9], F32)
     std = jnp.array([0.05, 0.1, 1e-6, 0.3], F32)
-    state = state._replace(mean=mean, std=std, adapted=jnp.asarray(True))
-    mu, sigma = map(np.asarray, arga.search_range(state, low, high, cfg))
+    state = state._replace(extra=arga.Range(mean=mean, std=std, adapted=jnp.asarray(True)))
+    mu, sigma = map(np.asarray, alg.search_range(state.extra, low, high))
     np.testing.assert_allclose(sigma, [0.05, 0.1, 0.02, 0.3], rtol=1e-6)  # floor 0.01 × width 2
-    Xo = np.asarray(arga.ask(state, low, high, cfg)[0])
+    Xo = np.asarray(alg.ask(state, low, high))
     z = float(-ndtri(jnp.asarray(1e-3, F32)))
     lo = np.maximum(mu - z * sigma, -1.0) - 1e-5
     hi = np.minimum(mu + z * sigma, 1.0) + 1e-5
@@ -249,62 +252,51 @@ def test_blx_alpha_interval():
 # --------------------------------------------------------------------------- protocol
 
 
-def test_determinism_and_ask_tell_matches_run(constr_run):
-    cfg = arga.ARGAConfig(pop_size=80)
+def test_determinism(constr_run):
     low, high = jnp.array([0.1, 0.0], F32), jnp.array([1.0, 5.0], F32)
     s1, hv1 = constr_run
-    s2, hv2 = arga.run(jax.random.key(3), _constr, low, high, cfg, 100, _REF_CONSTR)
+    s2, hv2 = ARGA(pop_size=80).run(jax.random.key(3), _constr, low, high, 100, _REF_CONSTR)
     for a, b in zip(_leaves_np((s1, hv1)), _leaves_np((s2, hv2))):
         np.testing.assert_array_equal(a, b)
-    s3, _ = arga.run(jax.random.key(4), _constr, low, high, cfg, 100, _REF_CONSTR)
-    assert not np.array_equal(np.asarray(s1.X), np.asarray(s3.X))
-
-    k_init, k_run = jax.random.split(jax.random.key(3))
-    X0 = arga.init(k_init, low, high, cfg)
-    state = arga.initial_state(k_run, X0, *_constr(X0))
-    for _ in range(100):
-        X, key_next = arga.ask(state, low, high, cfg)
-        state = arga.tell(state, X, *_constr(X), cfg)
-    np.testing.assert_array_equal(jax.random.key_data(state.key), jax.random.key_data(key_next))
-    assert int(state.generation) == int(s1.generation) == 100
-    np.testing.assert_allclose(np.asarray(state.X), np.asarray(s1.X), rtol=1e-5, atol=1e-6)
-    np.testing.assert_allclose(np.asarray(state.mean), np.asarray(s1.mean), rtol=1e-5, atol=1e-6)
+    s3, _ = ARGA(pop_size=80).run(jax.random.key(4), _constr, low, high, 100, _REF_CONSTR)
+    assert not np.array_equal(np.asarray(s1.population.X), np.asarray(s3.population.X))
 
 
 def test_shapes_dtypes_aux_and_failed_evaluations():
     """Odd λ, float32 and float64, aux carried through survival, NaN objectives and a degenerate
     bound (x1 fixed)."""
-    cfg = arga.ARGAConfig(pop_size=12, n_offspring=7, adapt_every=2)
+    alg = ARGA(pop_size=12, n_offspring=7, adapt_every=2)
     for dtype in (jnp.float32, jnp.float64):
         low = jnp.array([0.0, 0.3, 0.0], dtype)
         high = jnp.array([1.0, 0.3, 1.0], dtype)
-        X0 = arga.init(jax.random.key(0), low, high, cfg)
+        X0 = alg.init(jax.random.key(0), low, high)
         assert X0.shape == (12, 3) and X0.dtype == dtype
 
         def evaluate(X):
             F = jnp.stack([X[:, 0], 1 - X[:, 0] + X[:, 2]], 1)
             return jnp.where(X[:, 2:3] > 0.8, jnp.nan, F), X[:, 2] * 0
 
-        state = arga.initial_state(jax.random.key(1), X0, *evaluate(X0), {"tag": X0[:, 0] * 10})
+        state = alg.initial_state(jax.random.key(0), X0, *evaluate(X0), {"tag": X0[:, 0] * 10})
         for _ in range(6):
-            X, _ = arga.ask(state, low, high, cfg)
+            X = alg.ask(state, low, high)
             assert X.shape == (7, 3) and X.dtype == dtype
             Xn = np.asarray(X)
             assert Xn.min() >= 0.0 and Xn.max() <= 1.0
             np.testing.assert_array_equal(Xn[:, 1], np.asarray(0.3, dtype))
-            state = arga.tell(state, X, *evaluate(X), cfg, {"tag": X[:, 0] * 10})
-        assert state.X.shape == (12, 3) and state.F.shape == (12, 2) and state.cv.shape == (12,)
-        assert state.rank.dtype == jnp.int32 and state.mean.shape == (3,) and state.mean.dtype == dtype
-        assert np.isfinite(np.asarray(state.F)).all()
-        np.testing.assert_allclose(np.asarray(state.aux["tag"]), np.asarray(state.X[:, 0]) * 10, rtol=1e-6)
-        assert bool(state.adapted)
+            state = alg.tell(state, X, *evaluate(X), {"tag": X[:, 0] * 10})
+        pop, rng = state.population, state.extra
+        assert pop.X.shape == (12, 3) and pop.F.shape == (12, 2) and pop.cv.shape == (12,)
+        assert pop.rank.dtype == jnp.int32 and rng.mean.shape == (3,) and rng.mean.dtype == dtype
+        assert np.isfinite(np.asarray(pop.F)).all()
+        np.testing.assert_allclose(np.asarray(pop.aux["tag"]), np.asarray(pop.X[:, 0]) * 10, rtol=1e-6)
+        assert bool(rng.adapted)
 
 
-def test_config_is_static_and_validated():
-    a = arga.ARGAConfig(pop_size=10)
-    assert hash(a) == hash(arga.ARGAConfig(pop_size=10)) and a.num_offspring == 10 and a.num_top == 5
+def test_algorithm_is_static_and_validated():
+    a = ARGA(pop_size=10)
+    assert hash(a) == hash(ARGA(pop_size=10)) and a.num_offspring == 10 and a.num_top == 5
     assert a.mutation_rate(14) == pytest.approx(1 / 14)
-    assert arga.ARGAConfig(pop_size=3, top_frac=0.1).num_top == 2
+    assert ARGA(pop_size=3, top_frac=0.1).num_top == 2
     for kw, field in [
         (dict(pop_size=1), "pop_size"),
         (dict(pop_size=10, n_offspring=0), "n_offspring"),
@@ -317,4 +309,4 @@ def test_config_is_static_and_validated():
         (dict(pop_size=10, tail_prob=0.5), "tail_prob"),
     ]:
         with pytest.raises(ValueError, match=field):
-            arga.ARGAConfig(**kw)
+            ARGA(**kw)

@@ -6,23 +6,20 @@ import numpy as np
 import pytest
 
 from discus_jax import simulate
-from discus_jax.batch import make_batch_simulator
+from discus_jax.batch import XLA, make_batch_simulator
 from discus_jax.solvers import DEFAULT_SOLVER, BodyRK4, InertialLawsonRK4
 from discus_jax.step_rule import StepRule
 from discus_jax.sweep import grid_designs, parse_grid, random_designs
+from discus_jax.throw import While
 from discus_jax.variables import GA_HIGH, GA_LOW, SWEET_SPOT, InputError
-
-
-def test_two_cpu_devices_available():
-    assert len(jax.devices()) == 2, "conftest forces 2 CPU devices; sharded tests need them"
 
 
 @pytest.mark.parametrize("solver", [InertialLawsonRK4(), BodyRK4()])
 def test_sharded_equals_single_device_and_loop(solver):
     X = random_designs(37, seed=3)  # not a multiple of the device count or the chunk
-    one = make_batch_simulator(solver=solver, devices=jax.devices()[:1], chunk=8, dtype=jnp.float64)
-    two = make_batch_simulator(solver=solver, chunk=8, dtype=jnp.float64, backend="xla")
-    assert two.n_devices == 2
+    one = make_batch_simulator(solver=solver, backend=XLA(devices=jax.devices()[:1], chunk=8), dtype=jnp.float64)
+    two = make_batch_simulator(solver=solver, dtype=jnp.float64, backend=XLA(chunk=8))
+    assert one.n_devices == 1 and two.n_devices == 2 and two.backend.name == "xla"
     a, b = one(X), two(X)
     for f in ("distance", "x", "y", "flight_time", "g1", "max_height", "release_aoa_deg"):
         np.testing.assert_allclose(
@@ -35,13 +32,15 @@ def test_sharded_equals_single_device_and_loop(solver):
     np.testing.assert_array_equal(np.asarray(a.in_sector), np.asarray(b.in_sector))
     # and each row equals the un-batched single-trajectory function
     for i in (0, 17, 36):
-        s = simulate(jnp.asarray(X[i]), solver=solver, loop="while")
+        s = simulate(jnp.asarray(X[i]), solver=solver, loop=While())
         assert abs(float(s.distance) - float(b.distance[i])) < 1e-9
 
 
 def test_batch_bad_values():
     with pytest.raises(ValueError, match="chunk = 0: valid values are integers >= 1"):
-        make_batch_simulator(chunk=0)
+        XLA(chunk=0)
+    with pytest.raises(ValueError, match="backend = 'xla': expected a backend object"):
+        make_batch_simulator(backend="xla")  # pyright: ignore[reportArgumentType]
     with pytest.raises(ValueError, match="t_max = 0"):
         make_batch_simulator(t_max=0)
     with pytest.raises(ValueError, match="power of 2"):
@@ -52,15 +51,15 @@ def test_one_default_solver():
     """simulate and the batch simulator default to the same solver (InertialLawsonRK4, per-throw step)."""
     assert DEFAULT_SOLVER == InertialLawsonRK4() and hash(DEFAULT_SOLVER) == hash(InertialLawsonRK4())
     X = random_designs(6, seed=4)
-    b = make_batch_simulator(chunk=4, dtype=jnp.float64)(X)
+    b = make_batch_simulator(dtype=jnp.float64)(X)
     for i in range(len(X)):
-        assert float(simulate(jnp.asarray(X[i]), loop="while").distance) == pytest.approx(
+        assert float(simulate(jnp.asarray(X[i]), loop=While()).distance) == pytest.approx(
             float(b.distance[i]), abs=1e-9
         )
 
 
 def test_sharded_output_is_sharded():
-    sim = make_batch_simulator(chunk=4, backend="xla")
+    sim = make_batch_simulator(backend=XLA(chunk=4))
     fl = sim(random_designs(8, seed=0))
     assert len(fl.distance.sharding.device_set) == 2
 

@@ -360,8 +360,8 @@ def test_optimize_start_line_counts_what_history_counts(capsys, tmp_path):
 
 def run_folder(tmp_path, checkpoint: bytes):
     """A run folder as ``optimize --out`` leaves it, with ``checkpoint.npz`` replaced by ``checkpoint``."""
-    from discus_jax.optimize.checkpoint import CHECKPOINT
-    from discus_jax.optimize.config import OptimizeConfig
+    from discus_jax.optimization.checkpoint import CHECKPOINT
+    from discus_jax.optimization.config import OptimizeConfig
 
     d = tmp_path / "run"
     d.mkdir()

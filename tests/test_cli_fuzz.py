@@ -259,10 +259,11 @@ def snapshot(folder):
     return {str(p.relative_to(folder)): (p.read_bytes() if p.is_file() else None) for p in sorted(folder.rglob("*"))}
 
 
-def test_enough_cases_across_every_command():
-    assert len(CASES) >= 50
-    assert {c[0] for c in CASES} == set(COMMANDS)
-    assert len({tuple(c) for c in CASES}) > 45  # mostly distinct
+def test_every_command_of_the_command_line_is_fuzzed():
+    """The cases cover the command line's own list of commands: a new command without fuzz cases fails."""
+    from discus_jax.cli import COMMANDS as CLI_COMMANDS
+
+    assert {c[0] for c in CASES} == {m.__name__.rsplit(".", 1)[-1] for m in CLI_COMMANDS}
 
 
 @pytest.mark.parametrize("argv", CASES, ids=[" ".join(c)[:70] for c in CASES])

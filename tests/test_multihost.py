@@ -17,7 +17,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from discus_jax.batch import make_batch_simulator
+from discus_jax.batch import XLA, make_batch_simulator
 
 HERE = Path(__file__).resolve().parent
 #: gloo's start-up message without digits and spaces (see test_two_process_sweep_cli).
@@ -71,7 +71,7 @@ def test_two_process_run_equals_single_process(tmp_path):
     _run_together(
         [[sys.executable, str(HERE / "multihost_worker.py"), str(i), "2", str(port), str(outs[i])] for i in range(2)]
     )
-    single = make_batch_simulator(dtype=jnp.float64, backend="xla")(releases())
+    single = make_batch_simulator(dtype=jnp.float64, backend=XLA())(releases())
     want = np.asarray(single.distance)
     for out in outs:
         r = np.load(out)
@@ -120,7 +120,7 @@ def test_two_process_sweep_cli(tmp_path):
     rows = np.genfromtxt(csvs[0], delimiter=",", names=True)
     from discus_jax.sweep import random_designs
 
-    want = np.asarray(make_batch_simulator(dtype=jnp.float32, backend="xla")(random_designs(30, 5)).distance)
+    want = np.asarray(make_batch_simulator(dtype=jnp.float32, backend=XLA())(random_designs(30, 5)).distance)
     np.testing.assert_allclose(rows["distance_m"], want, rtol=0, atol=1e-4)
 
 

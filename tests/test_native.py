@@ -22,17 +22,18 @@ import subprocess
 import sys
 import warnings
 
-import aero_tables as T
 import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from discus_jax import aero, native, reference, robustness, throw, variables
-from discus_jax.batch import make_batch_simulator, sharded_simulate
+from discus_jax import aero, batch, native, reference, robustness, throw, variables
+from discus_jax.aero_data import variants as T
+from discus_jax.batch import XLA, Auto, Native, backend_from_name, make_batch_simulator
 from discus_jax.native import build
-from discus_jax.solvers import BodyRK4, InertialLawsonRK4
+from discus_jax.solvers import DEFAULT_SOLVER, BodyRK4, InertialLawsonRK4
 from discus_jax.step_rule import StepRule, release_rates
+from discus_jax.throw import While
 from discus_jax.variables import GA_HIGH, GA_LOW, MC_HALF_WIDTH, SWEET_SPOT, Conditions, design
 
 pytestmark = pytest.mark.skipif(
@@ -101,9 +102,9 @@ def tumbling(X, conditions, model, solver):
 
 
 def xla_while(conditions, model, dtype):
-    """The XLA kernel as ``jit(vmap(simulate(loop="while")))`` (what the batch simulator runs
+    """The XLA kernel as ``jit(vmap(simulate(loop=While())))`` (what the batch simulator runs
     per throw, without its sharding and chunking: a shorter compile)."""
-    f = jax.jit(jax.vmap(lambda x: throw.simulate(x, conditions, model, loop="while")))
+    f = jax.jit(jax.vmap(lambda x: throw.simulate(x, conditions, model, loop=While())))
     return lambda X: f(jnp.asarray(X, dtype))
 
 
@@ -111,10 +112,10 @@ def compare(X, conditions=Conditions(), model=None, dt=None, dtype=jnp.float32, 
     model = model or aero.default_model()
     kw = dict(dtype=dtype, **({} if dt is None else {"solver": InertialLawsonRK4(step=dt)}))
     if xla is None:
-        xla = make_batch_simulator(conditions, model, backend="xla", **kw)
-        assert xla.backend == "xla"
-    nat = make_batch_simulator(conditions, model, backend="native", **kw)
-    assert nat.backend == "native"
+        xla = make_batch_simulator(conditions, model, backend=XLA(), **kw)
+        assert xla.backend.name == "xla"
+    nat = make_batch_simulator(conditions, model, backend=Native(), **kw)
+    assert nat.backend.name == "native"
     a, b = nat(X), xla(X)
     assert np.asarray(a.distance).dtype == np.dtype(dtype)
     gaps = landing_gaps(a, b)
@@ -162,7 +163,7 @@ def test_native_float64_matches_xla_float64():
     compare(mixed(200, 23), dtype=jnp.float64, tol=1e-6)
 
 
-#: Of ``aero_tables.releases(200, 11)``: slowly spinning (0-5), strongly wobbling (25-30), two
+#: Of ``variants.releases(200, 11)``: slowly spinning (0-5), strongly wobbling (25-30), two
 #: whose |AoA| grazes the stall angle within one step (35, 62: over it and back, both step ends
 #: below it; the graze moves their landing by 7.7 and 11 mm), and uniform ones. Without the split
 #: at the crossing (the flow state switched at the step end) 181 of the 200 move by > 1 mm.
@@ -172,7 +173,7 @@ HYST_RELEASES = np.r_[0:6, 25:31, 35, 62, 100:106]
 @pytest.mark.parametrize("dtype,tol", [(jnp.float32, TOL_XLA_M), (jnp.float64, 1e-9)])
 def test_native_matches_xla_with_hysteresis(dtype, tol, tmp_path):
     """The split step at the flow switch (the |AoA| crossing, grazes included) as XLA takes
-    it: float32 the table pair of ``aero_tables`` (its own falling branch, loaded from CSV),
+    it: float32 the table pair of ``discus_jax.aero_data.variants`` (its own falling branch, loaded from CSV),
     float64 the shipped model with hysteresis (the same coefficients)."""
     if dtype == jnp.float32:
         p_rise, p_fall = T.write_variant("hysteresis", tmp_path)
@@ -229,7 +230,7 @@ def test_composes_with_jit_and_vmap():
 
     @jax.jit
     def f(x):  # the batch interface inside jit, as the robust evaluator calls it
-        fl = sharded_simulate(x, Conditions(), model, mesh=None, backend="native")
+        fl = Native().flights(x, Conditions(), model, solver=DEFAULT_SOLVER, t_max=throw.DEFAULT_T_MAX)
         return jnp.nanmean(fl.distance), fl.distance
 
     m, d = f(X)
@@ -242,21 +243,23 @@ def test_composes_with_jit_and_vmap():
 
 def test_auto_backend_and_bad_values():
     assert native.native_available()
-    assert make_batch_simulator(backend="auto").backend == "native"  # CPU here
-    # the library default is "auto"; naming devices asks for the XLA mesh
-    assert make_batch_simulator().backend == "native"
-    assert make_batch_simulator(devices=jax.devices()[:1]).backend == "xla"
+    assert make_batch_simulator(backend=Auto()).backend == Native()  # CPU here
+    # the library default is Auto(); an XLA backend names its devices
+    assert make_batch_simulator().backend == Native()
+    assert make_batch_simulator(backend=XLA(devices=jax.devices()[:1])).backend.name == "xla"
     ev = robustness.make_robust_evaluator(n=4)
-    assert ev.backend == "native" and ev.n_devices == 1  # one call, threads inside
-    ev = robustness.make_robust_evaluator(n=4, devices=jax.devices())
-    assert ev.backend == "xla" and ev.n_devices == 2
-    assert make_batch_simulator(backend="auto", solver=BodyRK4()).backend == "xla"
-    assert make_batch_simulator(backend="auto", aero=aero.default_model(hysteresis=True)).backend == "native"
-    assert make_batch_simulator(backend="auto", aero=aero.default_model(method="seo2014")).backend == "xla"
+    assert ev.backend == Native() and ev.n_devices == 1  # one call, threads inside
+    ev = robustness.make_robust_evaluator(n=4, backend=XLA(devices=jax.devices()))
+    assert ev.backend.name == "xla" and ev.n_devices == 2
+    assert make_batch_simulator(solver=BodyRK4()).backend.name == "xla"
+    assert make_batch_simulator(aero=aero.default_model(hysteresis=True)).backend == Native()
+    assert make_batch_simulator(aero=aero.default_model(method="seo2014")).backend.name == "xla"
     with pytest.raises(ValueError, match="backend = 'gpu': valid values are 'xla', 'native', 'auto'"):
-        make_batch_simulator(backend="gpu")
+        backend_from_name("gpu")
     with pytest.raises(ValueError, match="integrates InertialLawsonRK4 only"):
-        make_batch_simulator(backend="native", solver=BodyRK4())
+        make_batch_simulator(backend=Native(), solver=BodyRK4())
+    with pytest.raises(ValueError, match="threads = 0: valid values are integers >= 1"):
+        Native(threads=0)
     x = jnp.zeros((2, 14), jnp.float32)
     with pytest.raises(ValueError, match=r"step = 0.5 s: valid values are a step in \(0, 0.1\] s"):
         native.native_flight(x, solver=InertialLawsonRK4(step=0.5))
@@ -266,22 +269,22 @@ def test_auto_backend_and_bad_values():
 
 def test_no_compiler_falls_back_to_xla_with_one_warning(monkeypatch, tmp_path):
     X = mixed(16, 31)
-    want = make_batch_simulator(backend="native")(X)  # before the compiler goes
+    want = make_batch_simulator(backend=Native())(X)  # before the compiler goes
     monkeypatch.setattr(build, "COMPILER", str(tmp_path / "no-such-cc"))
     monkeypatch.setattr(build, "_loaded", {})
-    monkeypatch.setattr(native, "_warned", set())
+    monkeypatch.setattr(batch, "_warned", set())
     assert not native.native_available()
     assert "no C compiler" in native.unavailable_reason()
     with pytest.warns(UserWarning, match="native CPU kernel is unavailable.*no C compiler.*using the XLA path"):
-        sim = make_batch_simulator(backend="auto")
-    assert sim.backend == "xla"
+        sim = make_batch_simulator(backend=Auto())
+    assert sim.backend.name == "xla"
     with warnings.catch_warnings():
         warnings.simplefilter("error")  # said once: no second warning
-        again = make_batch_simulator(backend="auto")
-    assert again.backend == "xla"
+        again = make_batch_simulator(backend=Auto())
+    assert again.backend.name == "xla"
     assert landing_gaps(again(X), want).max() <= TOL_XLA_M
     with pytest.raises(native.NativeUnavailable, match="no C compiler"):
-        make_batch_simulator(backend="native")
+        make_batch_simulator(backend=Native())
 
 
 def test_robust_evaluator_on_the_native_backend():
@@ -289,9 +292,9 @@ def test_robust_evaluator_on_the_native_backend():
     here) against the same evaluator on XLA: same keys, same perturbations."""
     X = mc_neighbourhoods(4, 33)
     key = jax.random.key(0)
-    xla = robustness.make_robust_evaluator(n=8, dtype=jnp.float32, backend="xla")
+    xla = robustness.make_robust_evaluator(n=8, dtype=jnp.float32, backend=XLA())
     nat = robustness.make_robust_evaluator(n=8, dtype=jnp.float32)
-    assert (xla.backend, nat.backend) == ("xla", "native")
+    assert (xla.backend.name, nat.backend.name) == ("xla", "native")
     want, got = xla(X, key), nat(X, key)
     np.testing.assert_allclose(np.asarray(got.distance), np.asarray(want.distance), atol=1e-3)
     np.testing.assert_allclose(np.asarray(got.f2), np.asarray(want.f2), atol=2e-3)
@@ -306,18 +309,18 @@ def test_float64_under_a_thread_local_x64_context():
     fresh process with x64 never enabled globally, as a script has it."""
     code = (
         "import jax, jax.numpy as jnp, numpy as np\n"
-        "from discus_jax.batch import make_batch_simulator\n"
+        "from discus_jax.batch import Native, make_batch_simulator\n"
         "from discus_jax.variables import SWEET_SPOT\n"
         "X = np.tile(SWEET_SPOT, (2800, 1))\n"  # large enough to run on a worker thread
-        "make_batch_simulator(backend='native')(X[:3])\n"
+        "make_batch_simulator(backend=Native())(X[:3])\n"
         "with jax.enable_x64(True):\n"
-        "    d = make_batch_simulator(dtype=jnp.float64, backend='native')(X).distance\n"
+        "    d = make_batch_simulator(dtype=jnp.float64, backend=Native())(X).distance\n"
         "print(d.dtype, repr(float(d[0])), repr(float(d[-1])))\n"
     )
     env = {k: v for k, v in os.environ.items() if k not in ("JAX_ENABLE_X64", "XLA_FLAGS")}
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=300)
     assert r.returncode == 0, r.stderr[-2000:]
     dtype, first, last = r.stdout.split()
-    want = float(make_batch_simulator(dtype=jnp.float64, backend="native")(SWEET_SPOT[None]).distance[0])
+    want = float(make_batch_simulator(dtype=jnp.float64, backend=Native())(SWEET_SPOT[None]).distance[0])
     assert dtype == "float64"
     assert float(first) == pytest.approx(want, abs=1e-9) and float(last) == pytest.approx(want, abs=1e-9)

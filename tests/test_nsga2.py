@@ -1,4 +1,4 @@
-"""Tests for `discus_jax.optimize.pareto` and `discus_jax.optimize.nsga2`.
+"""Tests for `discus_jax.pareto`, `discus_jax.search.nsga2` and the search base (`discus_jax.search.base`).
 
 References: pymoo 0.6.2 (non-dominated sorting, crowding distance, constrained
 domination matrix) and moocore (hypervolume, non-dominance).
@@ -17,7 +17,8 @@ from pymoo.util.dominator import Dominator
 from pymoo.util.nds.fast_non_dominated_sort import fast_non_dominated_sort
 from pymoo.util.nds.non_dominated_sorting import NonDominatedSorting
 
-from discus_jax.optimize import nsga2, pareto
+from discus_jax import pareto
+from discus_jax.search import NSGA2, ScalarizedCMAES, nsga2
 
 rank_jit = jax.jit(pareto.nondominated_rank, static_argnums=2)
 crowd_jit = jax.jit(pareto.crowding_distance)
@@ -190,10 +191,11 @@ def test_float64():
         assert hv.dtype == jnp.float64
         np.testing.assert_allclose(float(hv), moocore.hypervolume(F, ref=[1.0, 1.2]), rtol=1e-12)
         # float64 bounds -> float64 run; also an odd number of offspring
-        cfg = nsga2.NSGA2Config(pop_size=20, n_offspring=7)
-        st, h = nsga2.run(jax.random.key(0), _quad, -2 * jnp.ones(3), 2 * jnp.ones(3), cfg, 2, jnp.ones(2) * 5)
-        assert st.X.dtype == jnp.float64 and st.F.dtype == jnp.float64 and h.dtype == jnp.float64
-        assert st.X.shape == (20, 3) and h.shape == (3,) and int(st.generation) == 2
+        alg = NSGA2(pop_size=20, n_offspring=7)
+        st, h = alg.run(jax.random.key(0), _quad, -2 * jnp.ones(3), 2 * jnp.ones(3), 2, jnp.ones(2) * 5)
+        pop = st.population
+        assert pop.X.dtype == jnp.float64 and pop.F.dtype == jnp.float64 and h.dtype == jnp.float64
+        assert pop.X.shape == (20, 3) and h.shape == (3,) and int(st.generation) == 2
 
 
 # --------------------------------------------------------------------------- hypervolume
@@ -286,21 +288,21 @@ def test_zdt1_hypervolume():
     """ZDT1, n_var=30: true front f2 = 1 - sqrt(f1); with ref r = (1.1, 1.1)
     HV* = (r2 - 1 + 2/3) + (r1 - 1) r2."""
     n_var = 30
-    cfg = nsga2.NSGA2Config(pop_size=100)
     ref = jnp.array([1.1, 1.1])
     hv_true = (1.1 - 1.0 + 2.0 / 3.0) + 0.1 * 1.1
-    state, hv = nsga2.run(jax.random.key(0), _zdt1, jnp.zeros(n_var), jnp.ones(n_var), cfg, 250, ref)
+    state, hv = NSGA2(pop_size=100).run(jax.random.key(0), _zdt1, jnp.zeros(n_var), jnp.ones(n_var), 250, ref)
     hv = np.asarray(hv)
     assert hv.shape == (251,)
     ratio = hv[-1] / hv_true
     print(f"ZDT1 HV ratio {ratio:.5f}")
     assert 0.99 <= ratio <= 1.0
     assert hv[0] < 0.7 * hv_true  # the random start is far from it
-    np.testing.assert_allclose(hv[-1], moocore.hypervolume(np.asarray(state.F, float), ref=[1.1, 1.1]), rtol=1e-5)
+    pop = state.population
+    np.testing.assert_allclose(hv[-1], moocore.hypervolume(np.asarray(pop.F, float), ref=[1.1, 1.1]), rtol=1e-5)
     assert int(state.generation) == 250
-    X = np.asarray(state.X)
+    X = np.asarray(pop.X)
     assert X.min() >= 0.0 and X.max() <= 1.0
-    assert (np.asarray(state.rank) == 0).all()
+    assert (np.asarray(pop.rank) == 0).all()
 
 
 def _leaves_np(tree):
@@ -313,14 +315,14 @@ def _leaves_np(tree):
 
 
 _QUAD_LOW, _QUAD_HIGH = -2.0 * jnp.ones(3), 2.0 * jnp.ones(3)
-_QUAD_CFG = nsga2.NSGA2Config(pop_size=100)
+_QUAD_ALG = NSGA2(pop_size=100)
 _QUAD_REF = jnp.array([1.1 * _AA, 1.1 * _AA])
 _QUAD_GENS = 100
 
 
 @pytest.fixture(scope="module")
 def quad_run():
-    return nsga2.run(jax.random.key(42), _quad, _QUAD_LOW, _QUAD_HIGH, _QUAD_CFG, _QUAD_GENS, _QUAD_REF)
+    return _QUAD_ALG.run(jax.random.key(42), _quad, _QUAD_LOW, _QUAD_HIGH, _QUAD_GENS, _QUAD_REF)
 
 
 def test_quadratic_hypervolume(quad_run):
@@ -331,7 +333,7 @@ def test_quadratic_hypervolume(quad_run):
     ratio = float(hv1[-1]) / hv_true
     print(f"quadratic HV ratio {ratio:.5f}")
     assert 0.99 <= ratio <= 1.0
-    X = np.asarray(s1.X)
+    X = np.asarray(s1.population.X)
     assert X.min() >= -2.0 and X.max() <= 2.0
     # converged onto the segment {t a}
     t = np.clip(X @ _A / _AA, 0, 1)
@@ -341,29 +343,31 @@ def test_quadratic_hypervolume(quad_run):
 
 def test_determinism(quad_run):
     s1, hv1 = quad_run
-    s2, hv2 = nsga2.run(jax.random.key(42), _quad, _QUAD_LOW, _QUAD_HIGH, _QUAD_CFG, _QUAD_GENS, _QUAD_REF)
+    s2, hv2 = _QUAD_ALG.run(jax.random.key(42), _quad, _QUAD_LOW, _QUAD_HIGH, _QUAD_GENS, _QUAD_REF)
     for a, b in zip(_leaves_np((s1, hv1)), _leaves_np((s2, hv2))):
         np.testing.assert_array_equal(a, b)
-    s3, _ = nsga2.run(jax.random.key(43), _quad, _QUAD_LOW, _QUAD_HIGH, _QUAD_CFG, _QUAD_GENS, _QUAD_REF)
-    assert not np.array_equal(np.asarray(s1.X), np.asarray(s3.X))
+    s3, _ = _QUAD_ALG.run(jax.random.key(43), _quad, _QUAD_LOW, _QUAD_HIGH, _QUAD_GENS, _QUAD_REF)
+    assert not np.array_equal(np.asarray(s1.population.X), np.asarray(s3.population.X))
 
 
 def test_ask_tell_loop_matches_run(quad_run):
     """A Python loop over the jitted ask/tell reproduces the fused `run` (same key
     schedule). Compared after 100 generations; exact on XLA:CPU."""
-    cfg, low, high = _QUAD_CFG, _QUAD_LOW, _QUAD_HIGH
-    k_init, k_run = jax.random.split(jax.random.key(42))
-    X0 = nsga2.init(k_init, low, high, cfg)
+    alg, low, high = _QUAD_ALG, _QUAD_LOW, _QUAD_HIGH
+    key = jax.random.key(42)
+    X0 = alg.init(key, low, high)
     assert X0.shape == (100, 3)
-    state = nsga2.initial_state(k_run, X0, *_quad(X0))
+    state = alg.initial_state(key, X0, *_quad(X0))
     for _ in range(_QUAD_GENS):
-        X, key_next = nsga2.ask(state, low, high, cfg)
+        X = alg.ask(state, low, high)
         assert X.shape == (100, 3)
-        state = nsga2.tell(state, X, *_quad(X), cfg)
-    np.testing.assert_array_equal(jax.random.key_data(state.key), jax.random.key_data(key_next))
+        before = state.key
+        state = alg.tell(state, X, *_quad(X))
+        # tell stores the half of the key that ask did not vary with
+        np.testing.assert_array_equal(jax.random.key_data(state.key), jax.random.key_data(jax.random.split(before)[0]))
     ref_state, _ = quad_run
     assert int(state.generation) == int(ref_state.generation) == _QUAD_GENS
-    np.testing.assert_allclose(np.asarray(state.X), np.asarray(ref_state.X), rtol=1e-5, atol=1e-6)
+    np.testing.assert_array_equal(np.asarray(state.population.X), np.asarray(ref_state.population.X))
 
 
 def test_constraints_bounds_and_failed_evaluations():
@@ -378,16 +382,16 @@ def test_constraints_bounds_and_failed_evaluations():
         F, cv = _quad_constrained(X)
         return jnp.where(X[:, 2:3] > 1.5, jnp.nan, F), cv
 
-    cfg = _QUAD_CFG
-    X0 = nsga2.init(jax.random.key(1), low, high, cfg)
+    alg = _QUAD_ALG
+    X0 = alg.init(jax.random.key(1), low, high)
     F0, cv0 = map(np.asarray, evaluate(X0))
     assert (cv0 > 0).mean() > 0.3 and np.isnan(F0).any()  # constraint active, failures present
-    state = nsga2.initial_state(jax.random.key(2), X0, *evaluate(X0))
-    assert np.isfinite(np.asarray(state.F)).all()  # sanitized
+    state = alg.initial_state(jax.random.key(1), X0, *evaluate(X0))
+    assert np.isfinite(np.asarray(state.population.F)).all()  # sanitized
     for _ in range(60):
-        X, _ = nsga2.ask(state, low, high, cfg)
-        state = nsga2.tell(state, X, *evaluate(X), cfg)
-    X, F, cv = map(np.asarray, (state.X, state.F, state.cv))
+        X = alg.ask(state, low, high)
+        state = alg.tell(state, X, *evaluate(X))
+    X, F, cv = map(np.asarray, (state.population.X, state.population.F, state.population.cv))
     assert np.isfinite(F).all()
     assert (cv == 0).all() and (X[:, 0] >= 0.5).all()
     np.testing.assert_array_equal(X[:, 1], np.asarray(0.3, X.dtype))
@@ -453,24 +457,24 @@ def test_sbx_and_pm_distributions_match_pymoo():
     assert abs((Z[:, 0] != np.float32(0.05)).mean() - 0.1) < 0.01
 
 
-def test_config_is_static_and_validated():
-    c = nsga2.NSGA2Config(pop_size=10)
-    assert hash(c) == hash(nsga2.NSGA2Config(pop_size=10)) and c.num_offspring == 10
+def test_algorithm_is_static_and_validated():
+    c = NSGA2(pop_size=10)
+    assert hash(c) == hash(NSGA2(pop_size=10)) and c == NSGA2(pop_size=10) and c.num_offspring == 10
     assert c.mutation_rate(4) == 0.25
     with pytest.raises(Exception):
-        c.pop_size = 3
-    with pytest.raises(ValueError):
-        nsga2.NSGA2Config(pop_size=10, crossover_prob=1.5)
+        c.pop_size = 3  # pyright: ignore[reportAttributeAccessIssue]
+    with pytest.raises(ValueError, match=r"NSGA2.crossover_prob = 1.5: valid range is \[0, 1\]"):
+        NSGA2(pop_size=10, crossover_prob=1.5)
+    with pytest.raises(ValueError, match=r"NSGA2.pop_size = 1: valid range is \[2, inf\)"):
+        NSGA2(pop_size=1)
 
 
 # ----------------------------------------------------------------------------- scalarized CMA-ES (same protocol)
 
 
 def test_cmaes_protocol_on_zdt1():
-    """`cmaes` follows NSGA-II's init/ask/tell shape: the archive keeps the asked points' best
-    (elitist hypervolume), approaches ZDT1's front, and the run is a function of the key."""
-    from discus_jax.optimize import cmaes
-
+    """The scalarized CMA-ES on the same base: the archive keeps the asked points' best (elitist
+    hypervolume), approaches ZDT1's front, and the run is a function of the key."""
     d = 6
     low, high = jnp.zeros(d), jnp.ones(d)
 
@@ -479,24 +483,24 @@ def test_cmaes_protocol_on_zdt1():
         g = 1.0 + 9.0 * jnp.mean(X[:, 1:], axis=1)
         return jnp.stack([f1, g * (1.0 - jnp.sqrt(f1 / g))], axis=1)
 
-    cfg = cmaes.CMAESConfig(pop_size=40, k=4, n_var=d)
+    alg = ScalarizedCMAES(pop_size=40, k=4, n_var=d)
     ref = jnp.asarray([1.1, 10.0])
 
     def run(key, gens):
-        X0 = cmaes.init(key, low, high, cfg)
+        X0 = alg.init(key, low, high)
         assert X0.shape == (40, d)
-        state = cmaes.initial_state(key, X0, zdt1(X0), jnp.zeros(40), None, cfg)
-        hv = [float(pareto.hypervolume_2d(state.archive.F, ref))]
+        state = alg.initial_state(key, X0, zdt1(X0), jnp.zeros(40), None)
+        hv = [float(pareto.hypervolume_2d(state.population.F, ref))]
         for _ in range(gens):
-            X, _ = cmaes.ask(state, low, high, cfg)
-            assert X.shape == (cfg.num_offspring, d)
+            X = alg.ask(state, low, high)
+            assert X.shape == (alg.num_offspring, d)
             assert bool(jnp.all((X >= low) & (X <= high)))
-            state = cmaes.tell(state, X, zdt1(X), jnp.zeros(len(X)), cfg)
-            hv.append(float(pareto.hypervolume_2d(state.archive.F, ref)))
+            state = alg.tell(state, X, zdt1(X), jnp.zeros(len(X)))
+            hv.append(float(pareto.hypervolume_2d(state.population.F, ref)))
         return state, np.asarray(hv)
 
     state, hv = run(jax.random.key(0), 40)
     assert np.all(np.diff(hv) >= -1e-6)  # elitist archive
     assert hv[-1] > hv[0] + 0.5
     state2, hv2 = run(jax.random.key(0), 40)
-    np.testing.assert_array_equal(np.asarray(state.archive.X), np.asarray(state2.archive.X))
+    np.testing.assert_array_equal(np.asarray(state.population.X), np.asarray(state2.population.X))

@@ -1,4 +1,4 @@
-"""Tests for `discus_jax.optimize.runner` and the ``optimize`` / ``robustness`` commands.
+"""Tests for `discus_jax.optimization.runner` and the ``optimize`` / ``robustness`` commands.
 
 Tiny runs (pop 8, a few generations, n = 3, final re-evaluation n = 6). In this process the robust
 evaluator of one configuration is built once and shared between runs
@@ -23,11 +23,12 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from discus_jax import cli
-from discus_jax.objectives import HV_REF, robustness_stats
-from discus_jax.optimize import checkpoint, outputs, pareto, runner
-from discus_jax.optimize.config import AeroSpec
-from discus_jax.optimize.runner import HISTORY_COLUMNS, OptimizeConfig, Optimizer, run_optimization
+from discus_jax import cli, pareto
+from discus_jax.objectives import HV_REF
+from discus_jax.optimization import checkpoint, outputs, runner
+from discus_jax.optimization.config import AeroSpec
+from discus_jax.optimization.runner import HISTORY_COLUMNS, OptimizeConfig, Optimizer, optimize, run_optimization
+from discus_jax.robustness import Throws, robustness_stats
 from discus_jax.variables import GA_HIGH, GA_LOW, NAMES, Conditions
 
 TINY = dict(pop=8, generations=4, mc_samples=3, checkpoint_every=1, seed=1, final_samples=6)
@@ -199,6 +200,31 @@ def test_resume_gives_the_uninterrupted_front(runs, request):
     assert checkpoint_generation(r["B"]) == r["cfg"].generations
 
 
+@pytest.mark.parametrize("algorithm", ["nsga2", "arga", "cmaes-scalarized"])
+def test_a_checkpoint_of_the_earlier_layout_resumes_to_its_front(algorithm, tmp_path):
+    """tests/data/legacy_runs: run folders written by discus-jax e66f626 (checkpoint leaves by position,
+    the algorithms' own state types), stopped after generation 2, with the uninterrupted run's outputs.
+    Resumed now, they end with exactly those outputs."""
+    d = tmp_path / algorithm
+    shutil.copytree(Path(__file__).parent / "data" / "legacy_runs" / algorithm, d)
+    cfg = checkpoint.read_run_config(d)
+    with np.load(d / checkpoint.CHECKPOINT) as z:
+        assert "format" not in z.files and int(z["generation"]) == 2  # the earlier layout
+    run_optimization(cfg, d, resume=True, progress=None)
+    assert (d / "pareto.csv").read_text() == (d / "expected_pareto.csv").read_text()
+    assert (d / "sweet_spot.json").read_text() == (d / "expected_sweet_spot.json").read_text()
+
+
+def test_optimize_in_memory_is_the_run_folders_front(nsga_runs):
+    """``optimize(cfg)`` (no files) returns the front ``run_optimization`` writes."""
+    front = optimize(nsga_runs["cfg"])
+    _, rows = read_csv(nsga_runs["A"] / "pareto.csv")
+    np.testing.assert_allclose(front.X, rows[:, :14], rtol=1e-5)
+    np.testing.assert_allclose(np.asarray(front.reported.f2, float), rows[:, COL["f2_m"]], rtol=1e-5)
+    assert front.sweet_spot is not None and len(front.history) == nsga_runs["cfg"].generations + 1
+    assert_states_equal(front.population, nsga_runs["state_a"].population)
+
+
 def test_same_seed_same_front(nsga_runs, tmp_path):
     state, _, _ = run_optimization(nsga_runs["cfg"], tmp_path / "C", progress=None)
     assert (tmp_path / "C" / "pareto.csv").read_bytes() == (nsga_runs["A"] / "pareto.csv").read_bytes()
@@ -214,7 +240,7 @@ def test_pareto_csv_is_the_feasible_nondominated_front(runs, request):
     head, rows = read_csv(r["A"] / "pareto.csv")
     assert head == VAR_COLUMNS + OUT_COLUMNS
     assert len(rows) >= 1
-    pop = r["state_a"].archive if r["cfg"].algorithm == "cmaes-scalarized" else r["state_a"]
+    pop = r["state_a"].population
     X, F, cv = np.asarray(pop.X, float), np.asarray(pop.F, float), np.asarray(pop.cv, float)
     n_search = np.asarray(pop.aux.n, float)
     mask = np.asarray(pareto.pareto_mask(jnp.asarray(F), jnp.asarray(cv)))
@@ -650,8 +676,8 @@ def fake_evaluator(n: int, calls: list | None = None):
         d = 50.0 + 30.0 * u[:, 0]
         sigma = 0.2 + 2.0 * u[:, 1]
         pert = d[:, None] + sigma[:, None] * jax.random.normal(key, (X.shape[0], n))
-        yes = jnp.ones(pert.shape, bool)
-        return robustness_stats(d, jnp.ones(d.shape, bool), jnp.ones_like(d), pert, yes, yes)
+        dist = jnp.concatenate([d[:, None], pert], axis=1)
+        return robustness_stats(Throws(dist, dist, jnp.ones(dist.shape, bool), jnp.ones_like(dist)))
 
     def evaluate(X, key):
         if calls is not None:

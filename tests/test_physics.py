@@ -19,7 +19,9 @@ import numpy as np
 import pytest
 
 from discus_jax import aero, rotations, step_rule, throw, variables
+from discus_jax.batch import XLA
 from discus_jax.solvers import BodyRK4, InertialLawsonRK4
+from discus_jax.throw import Scan, While
 from discus_jax.variables import Conditions, design
 
 V = variables
@@ -47,7 +49,7 @@ def _model(key):
     raise KeyError(key)
 
 
-def _runner(form, model="aero", dt=None, t_max=throw.DEFAULT_T_MAX, record=False, loop="scan", batched=True):
+def _runner(form, model="aero", dt=None, t_max=throw.DEFAULT_T_MAX, record=False, loop=Scan(), batched=True):
     """jit(vmap(simulate)) over designs ``x: [n, 14]`` with ``conditions`` broadcast (cached)."""
     return _runner_cached(form, model, float(DT[form] if dt is None else dt), float(t_max), record, loop, batched)
 
@@ -398,7 +400,7 @@ def test_not_landed_by_t_max():
     np.testing.assert_allclose(r.flight_time, 2.0, atol=1e-9)
     i = _run(V.SWEET_SPOT, "inertial", dt=0.02, t_max=2.0, record=True, chunk=1)
     assert not np.any(i.landed) and np.all(np.isnan(i.distance))
-    w = _run(AERO_DESIGNS[:3], "inertial", t_max=1.0, loop="while")
+    w = _run(AERO_DESIGNS[:3], "inertial", t_max=1.0, loop=While())
     assert not np.any(w.landed) and np.all(np.isnan(w.distance))
     np.testing.assert_allclose(w.flight_time, 1.0, atol=1e-9)
 
@@ -453,7 +455,7 @@ def test_vmap_equals_loop():
 @pytest.mark.parametrize("form", ["body", "inertial"])
 def test_scan_equals_while(form):
     s = _run(FIVE, form, record=True)
-    w = _run(FIVE, form, loop="while")
+    w = _run(FIVE, form, loop=While())
     _assert_flights_close(s, w)
 
 
@@ -498,7 +500,7 @@ def test_grad_matches_finite_differences(which):
 def test_jacfwd_while_equals_grad_scan():
     x = jnp.asarray(V.SWEET_SPOT)
     _, g = _value_and_grad()(x)
-    jf = jax.jit(jax.jacfwd(lambda x: throw.simulate(x, solver=BODY, loop="while").distance))(x)
+    jf = jax.jit(jax.jacfwd(lambda x: throw.simulate(x, solver=BODY, loop=While()).distance))(x)
     np.testing.assert_allclose(np.asarray(jf), np.asarray(g), rtol=1e-9, atol=1e-12)
 
 
@@ -711,7 +713,7 @@ def test_step_rule_ladder():
 def test_auto_step_respects_t_max_and_records():
     """A per-throw step keeps 'not landed by t_max' exact, in both loop drivers."""
     x = jnp.asarray(V.SWEET_SPOT)
-    for loop in ("scan", "while"):
+    for loop in (Scan(), While()):
         fl = throw.simulate(x, t_max=1.0, loop=loop)
         assert not bool(fl.landed) and np.isnan(float(fl.distance))
         assert float(fl.flight_time) == pytest.approx(1.0, abs=1e-9)
@@ -760,10 +762,10 @@ def test_grad_through_default_solver_scan():
     step) is the exact derivative of the discrete map: it equals forward mode on the while loop."""
     x = jnp.asarray(V.SWEET_SPOT)
     v, g = jax.jit(jax.value_and_grad(lambda x: throw.simulate(x).distance))(x)
-    jf = jax.jit(jax.jacfwd(lambda x: throw.simulate(x, loop="while").distance))(x)
+    jf = jax.jit(jax.jacfwd(lambda x: throw.simulate(x, loop=While()).distance))(x)
     assert np.all(np.isfinite(np.asarray(g))) and np.any(np.asarray(g) != 0)
     np.testing.assert_allclose(np.asarray(jf), np.asarray(g), rtol=1e-9, atol=1e-12)
-    assert float(v) == pytest.approx(float(throw.simulate(x, loop="while").distance), abs=1e-12)
+    assert float(v) == pytest.approx(float(throw.simulate(x, loop=While()).distance), abs=1e-12)
 
 
 # --------------------------------------------------------------------------------------
@@ -786,16 +788,16 @@ def test_unresolvable_throws_are_never_landed():
         ("body, r = 1000 rev/s", V.design(r=1000), COND, BODY),
     ]
     for label, x, cond, solver in cases:
-        fl = throw.simulate(jnp.asarray(x), cond, solver=solver, loop="while")
+        fl = throw.simulate(jnp.asarray(x), cond, solver=solver, loop=While())
         assert not bool(fl.resolved), label
         assert not bool(fl.landed) and not bool(fl.in_sector), label
         assert np.isnan(float(fl.distance)), label
     for solver in (None, BODY):
-        fl = throw.simulate(jnp.asarray(V.SWEET_SPOT), solver=solver, loop="while")
+        fl = throw.simulate(jnp.asarray(V.SWEET_SPOT), solver=solver, loop=While())
         assert bool(fl.resolved) and bool(fl.landed) and float(fl.distance) > 70
     # the batch path flags and counts them alike; the GA box is always resolved
     X = np.concatenate([np.stack([V.design(r=1e6), V.design(p=1e4)]), random_ga(30)])
-    b = make_batch_simulator(chunk=8, backend="xla")(X)
+    b = make_batch_simulator(backend=XLA(chunk=8))(X)
     resolved, landed = np.asarray(b.resolved), np.asarray(b.landed)
     assert int(np.sum(~resolved)) == 2 and not np.any(resolved[:2]) and np.all(resolved[2:])
     assert not np.any(landed[:2]) and np.all(np.isnan(np.asarray(b.distance)[:2])) and np.all(landed[2:])

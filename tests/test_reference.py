@@ -14,6 +14,7 @@ import pytest
 
 from discus_jax import reference, step_rule, throw, variables
 from discus_jax.solvers import BodyRK4, InertialLawsonRK4
+from discus_jax.throw import While
 
 N_RELEASES = 200
 SEED = 20140101
@@ -56,7 +57,7 @@ def _solver(form, dt):
 
 def _compare(releases, ref, form, dtype, dt):
     solver = _solver(form, dt)
-    f = jax.jit(jax.vmap(lambda x: throw.simulate(x, solver=solver, loop="while")))
+    f = jax.jit(jax.vmap(lambda x: throw.simulate(x, solver=solver, loop=While())))
     r = jax.tree_util.tree_map(np.asarray, f(jnp.asarray(releases, dtype)))
     assert r.distance.dtype == np.dtype(dtype)
     assert np.all(r.landed)
@@ -112,7 +113,7 @@ def test_auto_step_within_1cm_of_reference(releases, ref, sweet_releases, sweet_
     steps = np.asarray(jax.vmap(step_rule.step_for)(x_si))
     rule = step_rule.AUTO_STEP
     assert np.mean(steps == rule.h_max) >= 0.8 and np.all(steps >= rule.h_max / 2), "near the sweet spot: large steps"
-    f = jax.jit(jax.vmap(lambda x: throw.simulate(x, loop="while").distance))
+    f = jax.jit(jax.vmap(lambda x: throw.simulate(x, loop=While()).distance))
     e2 = np.abs(np.asarray(f(jnp.asarray(sweet_releases, dtype)), np.float64) - sweet_ref)
     print(
         f"\ninertial {np.dtype(dtype).name} auto, sweet-spot neighbourhood: max {e2.max() * 100:.3f} cm, "
@@ -134,7 +135,7 @@ def test_spline_coefficients_auto_step_within_1cm_of_its_reference(releases):
     m = aero.default_model(method="spline")
     f = jax.jit(lambda x: reference.reference_flight(x, aero=m).distance)
     ref_d = np.array([float(f(jnp.asarray(x, jnp.float64))) for x in releases])
-    sim = jax.jit(jax.vmap(lambda x: throw.simulate(x, aero=m, loop="while").distance))
+    sim = jax.jit(jax.vmap(lambda x: throw.simulate(x, aero=m, loop=While()).distance))
     err = np.abs(np.asarray(sim(jnp.asarray(releases, jnp.float32)), np.float64) - ref_d)
     print(
         f"\ninertial float32 auto, spline coefficients: max {err.max() * 100:.3f} cm, median {np.median(err) * 100:.4f} cm"
@@ -142,7 +143,7 @@ def test_spline_coefficients_auto_step_within_1cm_of_its_reference(releases):
     assert np.max(err) <= TOL
     # and the kinks were what limited the linear interpolant: at 2.5 ms the spline model is far closer
     sim25 = jax.jit(
-        jax.vmap(lambda x: throw.simulate(x, aero=m, solver=InertialLawsonRK4(step=0.0025), loop="while").distance)
+        jax.vmap(lambda x: throw.simulate(x, aero=m, solver=InertialLawsonRK4(step=0.0025), loop=While()).distance)
     )
     e25 = np.abs(np.asarray(sim25(jnp.asarray(releases, jnp.float64))) - ref_d)
     assert np.max(e25) < 0.001  # 0.023 cm measured; the linear model's is 0.538 cm

@@ -1,4 +1,4 @@
-"""Gradient refinement (discus_jax.refine): reparametrization, keys, gradients of the SAA
+"""Gradient refinement (discus_jax.refinement): reparametrization, keys, gradients of the SAA
 objectives against central finite differences, a small refinement, --fix, the CLI."""
 
 import json
@@ -8,9 +8,11 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from discus_jax import refine as R
+from discus_jax import refinement as R
 from discus_jax import variables as V
+from discus_jax.aero import default_model
 from discus_jax.solvers import InertialLawsonRK4
+from discus_jax.variables import Conditions
 
 # The paper-study sweet spot (experiments/results/paper_study/sweet_spot.json), rounded.
 PAPER_SWEET = np.array(
@@ -64,10 +66,11 @@ def test_fresh_keys_are_independent_of_the_saa_keys():
 def objectives_and_jacobian():
     objs = (R.Distance(), R.ExpectedLegal(), R.Robust(lam=2.0))
     delta = R.saa_perturbations(R.refine_keys(3)[0], 4)
-    J = R.make_saa_objectives(objs, delta, tau=0.25, dt=0.01, t_max=T_MAX)
+    model = default_model()
 
-    def values(x):
-        return J(x)[0]
+    def values(x):  # the three objectives on one set of flights
+        t = R.saa_throws(x, delta, Conditions(), model, tau=0.25, dt=0.01, t_max=T_MAX)
+        return jnp.stack([o.value(t) for o in objs])
 
     return objs, jax.jit(values), jax.jit(jax.jacrev(values))
 
@@ -179,7 +182,7 @@ def test_cli_refine_bad_input_exits_2_and_writes_nothing(tmp_path, capsys, argv,
 
 
 def test_cli_refine_reads_pareto_rows(tmp_path):
-    from discus_jax.cli.flags import design_from_file
+    from discus_jax.cli.designs import design_from_file
 
     head = ",".join(f"{n}_x" for n in V.NAMES) + ",distance_m"
     rows = [",".join(str(v) for v in V.design(gamma=g)) + ",70" for g in (30.0, 40.0)]

@@ -9,15 +9,24 @@ import numpy as np
 import pytest
 
 import discus_jax
-from discus_jax.objectives import pool_robustness
+from discus_jax.batch import make_batch_simulator
 from discus_jax.robustness import (
     SAMPLERS,
+    Bootstrap,
+    LatinHypercube,
+    MonteCarlo,
+    SobolShift,
+    Throws,
+    evaluate,
     evaluate_batched,
     make_robust_evaluator,
     perturbations,
+    pool_robustness,
     robustness_stats,
+    sampler_from_name,
     sobol_base,
 )
+from discus_jax.throw import While
 from discus_jax.variables import MC_HALF_WIDTH, N_VARS, SWEET_SPOT, Conditions, InputError, design
 
 F32 = jnp.float32
@@ -26,16 +35,25 @@ F32 = jnp.float32
 # ----------------------------------------------------------------------------- eq (18) and companions
 
 
-def _stats(nom, nom_landed, pert, pert_landed, pert_in):
-    nom = jnp.asarray(nom, F32)
-    return robustness_stats(
-        nom,
-        jnp.asarray(nom_landed),
-        jnp.ones_like(nom),
-        jnp.asarray(pert, F32),
-        jnp.asarray(pert_landed),
-        jnp.asarray(pert_in),
+def _throws(nom, nom_landed, pert, pert_landed, pert_in, dtype=F32) -> Throws:
+    """:class:`Throws` ``[pop, 1 + n]`` of nominal and perturbed flights given as arrays (g1 = +1 inside the
+    sector, -1 outside), through ``Throws.of`` of a flight-like object."""
+    from types import SimpleNamespace
+
+    nom, pert = np.asarray(nom, float), np.asarray(pert, float)
+    landed = np.concatenate([np.asarray(nom_landed)[:, None], np.asarray(pert_landed)], 1)
+    inside = np.concatenate([np.ones((len(nom), 1), bool), np.asarray(pert_in)], 1)
+    d = np.concatenate([nom[:, None], pert], 1)
+    fl = SimpleNamespace(
+        distance=jnp.asarray(np.where(landed, d, np.nan), dtype),
+        landed=jnp.asarray(landed),
+        g1=jnp.asarray(np.where(inside, 1.0, -1.0), dtype),
     )
+    return Throws.of(fl)
+
+
+def _stats(nom, nom_landed, pert, pert_landed, pert_in, dtype=F32):
+    return robustness_stats(_throws(nom, nom_landed, pert, pert_landed, pert_in, dtype))
 
 
 def test_f2_is_rms_about_the_candidate_not_the_sample_std():
@@ -62,6 +80,9 @@ def test_f2_hand_computed_two_candidates():
         assert abs(float(r.f2[i]) - np.std(pert[i], ddof=1)) > 0.1
     assert float(r.foul_fraction[0]) == pytest.approx(1 / 3)
     assert float(r.foul_fraction[1]) == 0.0
+    # the expected legal distance: a foul scores 0 m
+    assert float(r.expected_legal[0]) == pytest.approx((49.0 + 0.0 + 50.5) / 3, rel=1e-6)
+    assert float(r.expected_legal[1]) == pytest.approx(np.mean(pert[1]), rel=1e-6)
 
 
 def test_not_landed_counts_as_distance_zero_and_foul():
@@ -75,6 +96,7 @@ def test_not_landed_counts_as_distance_zero_and_foul():
     assert float(r.f2[0]) == pytest.approx(np.sqrt(np.sum((fd - 60.0) ** 2) / 3), rel=1e-6)
     assert float(r.mean_distance[0]) == pytest.approx(fd.mean(), rel=1e-6)
     assert float(r.foul_fraction[0]) == pytest.approx(0.25)
+    assert float(r.expected_legal[0]) == pytest.approx(fd.mean(), rel=1e-6)
     assert np.all(np.isfinite(np.asarray(r.f2)))
 
 
@@ -82,8 +104,8 @@ def test_not_landed_counts_as_distance_zero_and_foul():
 
 
 def _delta(sampler, key=0, pop=3, n=16, crn=False, seed=0):
-    base = sobol_base(n, seed) if sampler == "sobol" else None
-    return np.asarray(perturbations(jax.random.key(key), pop, n, sampler, crn=crn, base=base, dtype=F32))
+    s = sampler_from_name(sampler, seed)
+    return np.asarray(perturbations(jax.random.key(key), pop, n, s, crn=crn, dtype=F32))
 
 
 @pytest.mark.parametrize("sampler", SAMPLERS)
@@ -122,7 +144,7 @@ def test_lhs_one_point_per_stratum(n):
 def test_sobol_is_a_shifted_base_per_candidate():
     n, pop = 32, 3
     base = sobol_base(n, 7)
-    d = np.asarray(perturbations(jax.random.key(5), pop, n, "sobol", base=base, dtype=F32), dtype=np.float64)
+    d = np.asarray(perturbations(jax.random.key(5), pop, n, SobolShift(seed=7), dtype=F32), dtype=np.float64)
     u = (d + 1.0) / 2.0
     shifts = []
     for c in range(pop):
@@ -136,9 +158,11 @@ def test_sobol_is_a_shifted_base_per_candidate():
     np.testing.assert_array_equal(base, sobol_base(n, 7))
 
 
-def test_sobol_without_base_is_an_error():
-    with pytest.raises(ValueError, match="base"):
-        perturbations(jax.random.key(0), 2, 4, "sobol")
+def test_sampler_names_and_objects():
+    assert sampler_from_name("mc") == MonteCarlo() and sampler_from_name("lhs") == LatinHypercube()
+    assert sampler_from_name("sobol", 3) == SobolShift(seed=3) != SobolShift(seed=4)
+    with pytest.raises(InputError, match="--sampler = 'halton'"):
+        sampler_from_name("halton")
 
 
 def test_mc_is_roughly_uniform():
@@ -161,13 +185,13 @@ def test_evaluator_matches_one_by_one_simulation():
     pop, n = 2, 3
     X = np.stack([SWEET_SPOT, design(gamma=33.0, r=5.0, pitch=30.0)]).astype(np.float32)
     cond = Conditions()
-    ev = make_robust_evaluator(cond, n=n, sampler="mc", dtype=F32)
+    ev = make_robust_evaluator(cond, n=n, dtype=F32)
     key = jax.random.key(42)
     rob = ev(jnp.asarray(X), key)
 
-    delta = np.asarray(perturbations(key, pop, n, "mc", crn=False, dtype=F32))
+    delta = np.asarray(perturbations(key, pop, n, MonteCarlo(), crn=False, dtype=F32))
     half = np.asarray(MC_HALF_WIDTH, np.float32)
-    sim = jax.jit(lambda x: discus_jax.simulate(x, cond, loop="while"))
+    sim = jax.jit(lambda x: discus_jax.simulate(x, cond, loop=While()))
     for i in range(pop):
         fc = sim(jnp.asarray(X[i]))
         assert bool(fc.landed)
@@ -184,6 +208,8 @@ def test_evaluator_matches_one_by_one_simulation():
         np.testing.assert_allclose(float(rob.f2[i]), f2, atol=1e-3)
         np.testing.assert_allclose(float(rob.mean_distance[i]), fd.mean(), atol=1e-3)
         assert float(rob.foul_fraction[i]) == pytest.approx(np.mean(fouls))
+        legal = np.where(fouls, 0.0, fd)
+        np.testing.assert_allclose(float(rob.expected_legal[i]), legal.mean(), atol=1e-3)
     assert rob.f2.shape == (pop,) and rob.landed.dtype == jnp.bool_
     # deterministic for a key
     rob2 = ev(jnp.asarray(X), key)
@@ -193,7 +219,7 @@ def test_evaluator_matches_one_by_one_simulation():
 def test_evaluator_crn_gives_same_f2_for_identical_candidates():
     X = jnp.asarray(np.tile(SWEET_SPOT, (3, 1)), F32)
     key = jax.random.key(1)
-    crn = make_robust_evaluator(n=4, sampler="lhs", crn=True, dtype=F32)(X, key)
+    crn = make_robust_evaluator(n=4, sampler=LatinHypercube(), crn=True, dtype=F32)(X, key)
     f = np.asarray(crn.f2)
     assert f[0] == f[1] == f[2] and f[0] > 0
 
@@ -209,9 +235,20 @@ def test_n_below_two_is_an_input_error(n):
 
 def test_unknown_sampler_is_an_input_error():
     with pytest.raises(InputError, match="--sampler") as e:
-        make_robust_evaluator(n=4, sampler="halton")
+        sampler_from_name("halton")
     for s in SAMPLERS:
         assert s in str(e.value)
+
+
+def test_host_evaluate_is_the_compiled_evaluator_on_a_batch_simulator():
+    """The host-level path (fly the perturbed designs with any batch simulator, take the statistics)
+    gives the compiled evaluator's numbers for the same key: one path, two ways to run it."""
+    X = np.stack([SWEET_SPOT, design(gamma=33.0, r=5.0, pitch=30.0)]).astype(np.float32)
+    key = jax.random.key(7)
+    compiled = make_robust_evaluator(n=6, dtype=F32)(jnp.asarray(X), key)
+    host = evaluate(X, make_batch_simulator(dtype=F32), key, 6)
+    for f in ("distance", "f2", "mean_distance", "foul_fraction", "expected_legal", "f2_se", "expected_legal_se"):
+        np.testing.assert_allclose(np.asarray(getattr(host, f)), np.asarray(getattr(compiled, f)), rtol=0, atol=2e-4)
 
 
 # ----------------------------------------------------------------------------- standard errors, pooling
@@ -226,15 +263,14 @@ def test_standard_errors_match_the_scatter_of_repeated_estimates():
     pert = 70.3 + 0.8 * rng.standard_normal((reps, n))  # offset from the candidate and a spread
     in_sector = rng.random((reps, n)) > 0.2
     yes = np.ones((reps, n), bool)
-    r = robustness_stats(
-        jnp.asarray(fc),
-        jnp.ones(reps, bool),
-        jnp.ones(reps),
-        jnp.asarray(pert),
-        jnp.asarray(yes),
-        jnp.asarray(in_sector),
+    r = _stats(fc, np.ones(reps, bool), pert, yes, in_sector, dtype=jnp.float64)
+    pairs = (
+        (r.f2, r.f2_se),
+        (r.mean_distance, r.mean_distance_se),
+        (r.foul_fraction, r.foul_fraction_se),
+        (r.expected_legal, r.expected_legal_se),
     )
-    for est, se in ((r.f2, r.f2_se), (r.mean_distance, r.mean_distance_se), (r.foul_fraction, r.foul_fraction_se)):
+    for est, se in pairs:
         sd = float(np.std(np.asarray(est), ddof=1))
         assert float(np.mean(np.asarray(se))) == pytest.approx(sd, rel=0.1)
     assert np.all(np.asarray(r.n) == n)
@@ -248,33 +284,51 @@ def test_pooling_two_sample_sets_equals_the_statistics_of_their_union():
     sec_a, sec_b = rng.random((2, 7)) > 0.3, rng.random((2, 11)) > 0.3
 
     def st(p, s):
-        return robustness_stats(
-            fc, jnp.ones(2, bool), jnp.ones(2), jnp.asarray(p), jnp.ones(p.shape, bool), jnp.asarray(s)
-        )
+        return _stats(fc, np.ones(2, bool), p, np.ones(p.shape, bool), s, dtype=jnp.float64)
 
     pooled = pool_robustness(st(a, sec_a), st(b, sec_b))
     union = st(np.concatenate([a, b], 1), np.concatenate([sec_a, sec_b], 1))
-    for f in ("f2", "mean_distance", "foul_fraction", "n", "distance"):
+    for f in ("f2", "mean_distance", "foul_fraction", "expected_legal", "n", "distance"):
         np.testing.assert_allclose(np.asarray(getattr(pooled, f)), np.asarray(getattr(union, f)), rtol=1e-5)
 
 
-def test_evaluate_batched_pads_and_keys_per_batch():
+def test_bootstrap_standard_errors_match_the_scatter_and_the_delta_method():
+    """Bootstrap SEs of one n = 200 sample agree with the spread of 400 independent estimates (and so
+    with the delta method) within 20 %; its replicates pair candidates evaluated on common throws."""
+    reps, n = 400, 200
+    rng = np.random.default_rng(5)
+    pert = 70.3 + 0.8 * rng.standard_normal((reps, n))
+    in_sector = rng.random((reps, n)) > 0.2
+    t = _throws(np.full(reps, 70.0), np.ones(reps, bool), pert, np.ones((reps, n), bool), in_sector, jnp.float64)
+    delta = robustness_stats(t)
+    one = jax.tree_util.tree_map(lambda a: a[:1], t)
+    boot = robustness_stats(one, Bootstrap(n_boot=500, seed=1))
+    for est, se in (("f2", "f2_se"), ("expected_legal", "expected_legal_se"), ("foul_fraction", "foul_fraction_se")):
+        sd = float(np.std(np.asarray(getattr(delta, est)), ddof=1))
+        assert float(getattr(boot, se)[0]) == pytest.approx(sd, rel=0.2), est
+    # paired: the difference of a candidate with itself shifted by 1 m has no spread
+    shifted = one._replace(distance=one.distance + 1.0, legal=one.legal + 1.0)
+    pair = jax.tree_util.tree_map(lambda a, b: jnp.concatenate([a, b]), one, shifted)
+    r = np.asarray(Bootstrap(n_boot=50).replicates(lambda tt: jnp.mean(tt.distance[:, 1:], -1), pair))
+    assert r.shape == (50, 2) and np.std(r[:, 1] - r[:, 0]) < 1e-9 and np.std(r[:, 0]) > 0.01
+
+
+def test_batched_evaluation_pads_and_keys_per_batch():
     calls = []
 
-    def ev(X, key):
+    def fn(X, key):
         calls.append((X.shape, np.asarray(jax.random.key_data(key)).tobytes()))
-        n = jnp.asarray(X)[:, 0]
-        return robustness_stats(
+        n = np.asarray(X)[:, 0]
+        return _stats(
             n,
-            jnp.ones(n.shape, bool),
-            n,
-            jnp.tile(n[:, None], (1, 3)),
-            jnp.ones((len(n), 3), bool),
-            jnp.ones((len(n), 3), bool),
+            np.ones(len(n), bool),
+            np.tile(n[:, None], (1, 3)),
+            np.ones((len(n), 3), bool),
+            np.ones((len(n), 3), bool),
         )
 
     X = np.arange(10 * N_VARS, dtype=np.float32).reshape(10, N_VARS)
-    r = evaluate_batched(ev, X, jax.random.key(0), 4)
+    r = evaluate_batched(fn, X, jax.random.key(0), 4)
     assert [c[0] for c in calls] == [(4, N_VARS)] * 3 and len({c[1] for c in calls}) == 3
     np.testing.assert_array_equal(r.distance, X[:, 0])
 

@@ -1,4 +1,4 @@
-"""Per-variable sensitivity (discus_jax.sensitivity): gradient against the simulated ± MC-range
+"""Per-variable sensitivity (discus_jax.sensitivities): gradient against the simulated ± MC-range
 losses, first-order variance shares against sampling, the CLI."""
 
 import json
@@ -8,7 +8,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from discus_jax import sensitivity as S
+from discus_jax import sensitivities as S
 from discus_jax import variables as V
 from discus_jax.batch import make_batch_simulator
 from discus_jax.solvers import InertialLawsonRK4
@@ -17,16 +17,31 @@ INTEG = dict(solver=InertialLawsonRK4(step=0.01), t_max=6.0)
 
 
 @pytest.fixture(scope="module")
-def sens():
-    sim = make_batch_simulator(dtype=jnp.float64, **INTEG)
+def sim():
+    return make_batch_simulator(dtype=jnp.float64, **INTEG)
+
+
+@pytest.fixture(scope="module")
+def sens(sim):
     return S.sensitivity(V.SWEET_SPOT, sim, key=jax.random.key(0), n=400, m=100, **INTEG)
 
 
-def test_units_and_linear_variance():
-    assert S.DISPLAY_UNITS[V.index("mass")] == "m/g" and S.DISPLAY_SCALE[V.index("mass")] == 1e-3
-    assert S.DISPLAY_UNITS[V.index("gamma")] == "m/(deg)" and S.DISPLAY_UNITS[V.index("r")] == "m/(rev/s)"
-    g = np.arange(1.0, 15.0)
-    np.testing.assert_allclose(S.linear_variance(g), g**2 * V.MC_HALF_WIDTH**2 / 3)
+#: One display unit in Table 1 units: a gram is 0.001 kg; the others are Table 1's own.
+DISPLAY_UNIT = {"mass": 0.001, "gamma": 1.0, "r": 1.0, "w": 1.0}
+
+
+@pytest.mark.parametrize("name", DISPLAY_UNIT)
+def test_displayed_gradient_is_metres_per_displayed_unit(sens, sim, name):
+    """The gradient in its display unit (m/g for mass, m per Table 1 unit otherwise) is the distance
+    one such unit of change makes, by a central difference of simulated throws over ±0.2 of it."""
+    i, unit = V.index(name), DISPLAY_UNIT[name]
+    x = np.tile(V.SWEET_SPOT, (2, 1))
+    x[0, i] += 0.2 * unit
+    x[1, i] -= 0.2 * unit
+    d = np.asarray(sim(x).distance)
+    per_unit = (d[0] - d[1]) / 0.4
+    assert S.DISPLAY_UNITS[i] == ("m/g" if name == "mass" else f"m/({V.VARIABLES[i].unit})")
+    np.testing.assert_allclose(sens.gradient[i] * S.DISPLAY_SCALE[i], per_unit, rtol=0.03, atol=1e-4)
 
 
 def test_gradient_agrees_with_simulated_one_variable_errors(sens):

@@ -1,6 +1,6 @@
 """The default step (StepRule, chosen per throw at release) on coefficient tables that are not the shipped one.
 
-For the shipped table and each table of :data:`aero_tables.VARIANTS` (a sharper and a
+For the shipped table and each table of :data:`discus_jax.aero_data.variants.VARIANTS` (a sharper and a
 softer stall, a low CL slope, a single geometry with a sharp stall and a large CM, the
 shipped model with hysteresis), 200 GA-box releases (a slowly spinning eighth, R <= 0.4 rev/s, and a
 strongly wobbling eighth, |P|, |Q| >= 2 rev/s) are flown in float32 by the batch
@@ -13,65 +13,31 @@ The reference takes minutes on 2 cores, so its distances are cached in
 releases and the tolerances: a table or release set that changes is recomputed.
 """
 
-import hashlib
 from pathlib import Path
 
-import aero_tables as T
 import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from discus_jax import aero, reference, throw
-from discus_jax.batch import make_batch_simulator
+from discus_jax import aero
+from discus_jax.aero_data import variants as T
+from discus_jax.batch import XLA, make_batch_simulator
 from discus_jax.solvers import InertialLawsonRK4
 from discus_jax.step_rule import AUTO_STEP, SHIPPED_CM_MAX, SHIPPED_KINK, step_for, table_severity
 from discus_jax.variables import to_si
 
-N, SEED, RTOL = 200, 11, 1e-9
+N, SEED = 200, 11
 TOL = 0.01  # m
 CACHE = Path(__file__).parent / "data" / "step_rule_tables_reference.npz"
-#: Hysteresis: the reference is the same simulator at 1/32 of the base step, float64 (the
-#: diffrax reference has no flow state).
-FINE = InertialLawsonRK4(step=AUTO_STEP.h_base / 32)
-
-
-def _key(paths, x, tag) -> str:
-    h = hashlib.sha256()
-    for p in paths:
-        if p is not None:
-            h.update(Path(p).read_bytes())
-    h.update(np.ascontiguousarray(x, np.float64).tobytes())
-    h.update(tag.encode())
-    return h.hexdigest()[:24]
 
 
 def _reference(name, model, paths, x) -> np.ndarray:
-    tag = (f"fine {FINE.step} quadratic crossing" if model.hysteresis else f"dopri8 rtol {RTOL}") + f" {model.interp!r}"
-    key = f"{name}_{_key(paths, x, tag)}"
-    if CACHE.exists():
-        z = np.load(CACHE)
-        if key in z.files:
-            return z[key]
-    if model.hysteresis:
-        f = jax.vmap(lambda xi: throw.simulate(xi, aero=model, solver=FINE, loop="while").distance)
-    else:
-        f = jax.vmap(lambda xi: reference.reference_flight(xi, aero=model, rtol=RTOL, atol=RTOL).distance)
-    ref = np.asarray(jax.jit(f)(jnp.asarray(x, jnp.float64)))
-    print(f"\n{name}: reference computed (not in {CACHE.name}; key {key}), stored")
-    stored = dict(np.load(CACHE)) if CACHE.exists() else {}
-    stored = {k: v for k, v in stored.items() if not k.startswith(name + "_")} | {key: ref}
-    CACHE.parent.mkdir(exist_ok=True)
-    np.savez(CACHE, **stored)
-    return ref
+    return T.reference_distances(name, model, paths, x, CACHE)
 
 
 def _table(name, folder):
-    """``(model, paths)`` of the shipped table or of ``aero_tables.VARIANTS[name]``."""
-    if name == "shipped":
-        return aero.default_model(), (aero.DEFAULT_TABLE, None)
-    p_rise, p_fall = T.write_variant(name, folder)
-    return aero.default_model(table=p_rise, falling=p_fall, hysteresis=p_fall is not None), (p_rise, p_fall)
+    return T.variant_model(name, folder)
 
 
 @pytest.mark.parametrize(
@@ -90,7 +56,7 @@ def test_default_step_within_1cm_on_other_tables(name, tmp_path):
     x = T.releases(N, SEED)
     ref = _reference(name, model, paths, x)
     assert np.all(np.isfinite(ref)), "every release lands in the reference"
-    fl = make_batch_simulator(aero=model, chunk=64, backend="xla")(x)
+    fl = make_batch_simulator(aero=model, backend=XLA(chunk=64))(x)
     d = np.asarray(fl.distance, np.float64)
     assert np.all(np.asarray(fl.landed))
     err = np.abs(d - ref)
@@ -123,7 +89,7 @@ def test_slow_spinners_need_the_tumble_halvings(tmp_path):
     x = T.releases(N, SEED)
     ref = _reference("soft-stall", model, paths, x)[: N // 8]
     none = InertialLawsonRK4(step=AUTO_STEP._replace(tumble_halvings=0))
-    fl = make_batch_simulator(aero=model, solver=none, chunk=64, backend="xla")(x[: N // 8])
+    fl = make_batch_simulator(aero=model, solver=none, backend=XLA(chunk=64))(x[: N // 8])
     err = np.abs(np.asarray(fl.distance, np.float64) - ref)
     print(f"\nsoft-stall, slow spinners, no tumble halving: worst {err.max() * 100:.3f} cm")
     assert err.max() > 2 * TOL

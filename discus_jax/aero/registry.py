@@ -25,6 +25,7 @@ __all__ = ["DEFAULT_INTERPOLANT", "INTERPOLANTS", "interpolant", "interpolant_na
 #: The default interpolant: polyharmonic RBF across geometries, linear in the AoA.
 DEFAULT_INTERPOLANT = Blended(RBF(), LinearAoA())
 
+#: The interpolants by the names the command line (``--interp``) and ``run.json`` use.
 INTERPOLANTS = MappingProxyType(
     {
         "rbf": DEFAULT_INTERPOLANT,

@@ -10,6 +10,7 @@ so a failed command leaves the folders as they were.
 
 from __future__ import annotations
 
+import math
 import os
 import tempfile
 from pathlib import Path
@@ -17,7 +18,7 @@ from typing import NamedTuple
 
 from ..variables import InputError
 
-__all__ = ["Output", "Outputs", "check_new_folder", "FIGURE_FORMATS"]
+__all__ = ["number_or_none", "Output", "Outputs", "check_new_folder", "FIGURE_FORMATS"]
 
 #: Figure formats matplotlib's Agg backend writes (``--plot`` suffixes; none means ``.png``).
 FIGURE_FORMATS = ("png", "pdf", "svg", "svgz", "eps", "ps", "jpg", "jpeg", "tif", "tiff", "webp")
@@ -130,3 +131,9 @@ class Outputs:
             except FileNotFoundError:
                 pass
         self._reserved = []
+
+
+def number_or_none(v) -> float | None:
+    """A float for JSON output: the value, or None (JSON null) where it is not finite."""
+    v = float(v)
+    return v if math.isfinite(v) else None

@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import contextlib
 import json
-import math
 import time
 from pathlib import Path
 
@@ -21,22 +20,16 @@ import numpy as np
 from .. import defaults
 from .. import refinement as R
 from .. import variables as V
-from ..objectives import HV_REF
 from ..provenance import versions
 from ..variables import InputError
 from . import flags as F
-from .outputs import Outputs, check_new_folder
+from .outputs import Outputs, check_new_folder, number_or_none
 
 __all__ = ["register", "run"]
 
 
-def _num(v):
-    v = float(v)
-    return v if math.isfinite(v) else None
-
-
-def _est(e) -> dict:
-    return {"value": _num(e.value), "se": _num(e.se)}
+def estimate_doc(e) -> dict:
+    return {"value": number_or_none(e.value), "se": number_or_none(e.se)}
 
 
 #: ``--objective`` values -> the objective (``λ`` for ``robust``; :mod:`discus_jax.refinement.objectives`).
@@ -145,7 +138,7 @@ def register(sub):
     p.set_defaults(func=run)
 
 
-def _config(args, objective=None):
+def config_from_args(args, objective=None):
 
     return R.RefineConfig(
         objective=objective_from_args(args) if objective is None else objective,
@@ -159,13 +152,13 @@ def _config(args, objective=None):
     ).validate()
 
 
-def _fresh_samples(args) -> int:
+def fresh_samples_from_args(args) -> int:
     if int(args.fresh_samples) < 2:
         raise InputError(f"--fresh-samples = {args.fresh_samples}: valid range is [2, inf)")
     return int(args.fresh_samples)
 
 
-def _fixed(args):
+def fixed_from_args(args):
 
     fixed = R.fixed_mask(args.fix or ())
     if fixed.all():
@@ -174,7 +167,7 @@ def _fixed(args):
 
 
 @contextlib.contextmanager
-def _out_files(args, names):
+def out_files(args, names):
     """Reserve ``names`` in the ``--out`` folder (made if missing, and removed again if the command fails)."""
     out = check_new_folder("--out", Path(args.out))
     made = not out.exists()
@@ -189,7 +182,7 @@ def _out_files(args, names):
         raise
 
 
-def _settings(args, cfg, cond, model, integ, n_fresh) -> dict:
+def settings_doc(args, cfg, cond, model, integ, n_fresh) -> dict:
     return {
         "optimizer": cfg.optimizer.name,
         "learning_rate": getattr(cfg.optimizer, "learning_rate", None),
@@ -210,7 +203,7 @@ def _settings(args, cfg, cond, model, integ, n_fresh) -> dict:
             "g": cond.g,
             "wind": list(cond.wind),
             "sector_deg": cond.sector_deg,
-            "i_l": _num(cond.i_l),
+            "i_l": number_or_none(cond.i_l),
         },
         "aero": {"table": str(model.table.source), "interp": args.interp, "enabled": not args.no_aero},
     }
@@ -218,18 +211,20 @@ def _settings(args, cfg, cond, model, integ, n_fresh) -> dict:
 
 def run(args) -> int:
     if args.front is not None:
-        return _run_polish(args)
+        from .refine_front import run_polish
+
+        return run_polish(args)
 
     x0 = F.design_from_args(args)
     cond = F.conditions_from_args(args)
     integ = F.integrator_from_args(args)
-    cfg = _config(args)
-    n_fresh = _fresh_samples(args)
-    fixed = _fixed(args)
+    cfg = config_from_args(args)
+    n_fresh = fresh_samples_from_args(args)
+    fixed = fixed_from_args(args)
     R.GA_BOX.check(x0, fixed)
     check_new_folder("--out", Path(args.out))
     model = F.aero_from_args(args)
-    with _out_files(args, ("refine.json", "refine.png")) as (outs, (json_out, png_out)):
+    with out_files(args, ("refine.json", "refine.png")) as (outs, (json_out, png_out)):
         _refine(args, x0, cond, integ, cfg, n_fresh, fixed, model, json_out, png_out)
         outs.commit()
     return 0
@@ -304,11 +299,12 @@ def _refine(args, x0, cond, integ, cfg, n_fresh, fixed, model, json_out, png_out
             "design": V.as_dict(x),
             "step": step,
             "in_sample": {
-                "objective_m": _num(res.history.value[step]),
-                "distance_m": _num(res.history.distance[step]),
-                "g1_m": _num(res.history.g1[step]),
+                "objective_m": number_or_none(res.history.value[step]),
+                "distance_m": number_or_none(res.history.distance[step]),
+                "g1_m": number_or_none(res.history.g1[step]),
             },
-            "out_of_sample": {"objective_m": _est(fe.objective[j])} | {k: _est(v) for k, v in s.items()},
+            "out_of_sample": {"objective_m": estimate_doc(fe.objective[j])}
+            | {k: estimate_doc(v) for k, v in s.items()},
         }
 
     doc = {
@@ -317,11 +313,11 @@ def _refine(args, x0, cond, integ, cfg, n_fresh, fixed, model, json_out, png_out
         "end": state(1, res.x_end, res.best_step),
         "last": {"design": V.as_dict(res.x_last), "step": cfg.steps},
         "gain": {
-            "in_sample_m": _num(res.history.value[0] - res.history.value[res.best_step]),
-            "out_of_sample_m": _est(gain),
+            "in_sample_m": number_or_none(res.history.value[0] - res.history.value[res.best_step]),
+            "out_of_sample_m": estimate_doc(gain),
             "verdict": verdict,
         },
-        "settings": _settings(args, cfg, cond, model, integ, fe.n)
+        "settings": settings_doc(args, cfg, cond, model, integ, fe.n)
         | {"from": None if args.from_file is None else str(args.from_file), "row": args.row},
         "cost": {
             "refine_trajectories": res.trajectories,
@@ -332,170 +328,14 @@ def _refine(args, x0, cond, integ, cfg, n_fresh, fixed, model, json_out, png_out
             "nonfinite_steps": res.nonfinite_steps,
         },
         "history": {
-            "objective_m": [_num(v) for v in res.history.value],
-            "distance_m": [_num(v) for v in res.history.distance],
-            "g1_m": [_num(v) for v in res.history.g1],
-            "grad_norm": [_num(v) for v in res.history.grad_norm],
+            "objective_m": [number_or_none(v) for v in res.history.value],
+            "distance_m": [number_or_none(v) for v in res.history.distance],
+            "g1_m": [number_or_none(v) for v in res.history.g1],
+            "grad_norm": [number_or_none(v) for v in res.history.grad_norm],
             "evaluations": [int(v) for v in res.history.evaluations],
         },
         "versions": versions(),
     }
     json_out.tmp.write_text(json.dumps(doc, indent=2) + "\n")
     plot_refine(res, fe, fixed, png_out.tmp, title=f"refine {cfg.objective.name}: {verdict}")
-    say(f"files: {json_out.path}, {png_out.path}")
-
-
-# ----------------------------------------------------------------------------- --front (polish)
-
-#: Flags that pick the one design or objective of a plain refine; --front refuses them.
-_NOT_WITH_FRONT = ("--from", "--row", "--objective", "--lambda", *(v.flag for v in V.VARIABLES))
-
-
-def _run_front_budget(front: Path) -> dict | None:
-    """pop and n of the run that wrote ``front`` (its folder's run.json), or None."""
-    try:
-        c = json.loads((Path(front).parent / "run.json").read_text())["config"]
-        return {"pop": int(c["pop"]), "mc_samples": int(c["mc_samples"]), "generations": int(c["generations"])}
-    except (OSError, ValueError, KeyError, TypeError):
-        return None
-
-
-def _run_polish(args) -> int:
-
-    given = F.given_flags(getattr(args, "argv", None))
-    clash = [f for f in _NOT_WITH_FRONT if f in given]
-    if clash:
-        raise InputError(
-            f"--front {args.front}: polishes the front's own designs, each for its own Chebyshev weight; "
-            f"{', '.join(clash)} do not apply"
-        )
-    X, _ = F.designs_from_csv(args.front, "--front")
-    cond = F.conditions_from_args(args)
-    integ = F.integrator_from_args(args)
-    cfg = _config(args, objective=R.Chebyshev())
-    if not isinstance(cfg.optimizer, R.Adam):
-        raise InputError(f"--optimizer {cfg.optimizer.name}: --front polishes with adam (one step for all members)")
-    n_fresh = _fresh_samples(args)
-    fixed = _fixed(args)
-    for j, x in enumerate(X):
-        try:
-            R.GA_BOX.check(x, fixed)
-        except InputError as e:
-            raise InputError(f"--front = {args.front}: row {j}: {e}") from None
-    check_new_folder("--out", Path(args.out))
-    model = F.aero_from_args(args)
-    with _out_files(args, ("polish.json", "polish.png")) as (outs, (json_out, png_out)):
-        _polish(args, X, cond, integ, cfg, n_fresh, fixed, model, json_out, png_out)
-        outs.commit()
-    return 0
-
-
-def _polish(args, X, cond, integ, cfg, n_fresh, fixed, model, json_out, png_out):
-    from ..plots import plot_polish
-
-    say = (lambda *a, **k: None) if args.quiet else print
-    k = len(X)
-    say(
-        f"polish {k} front members of {args.front}: each for its own Chebyshev weight, adam, {cfg.steps} steps x "
-        f"{k} x (1 + {cfg.mc_samples}) throws (SAA seed {cfg.seed}), inertial RK4 at a fixed {cfg.dt * 1e3:g} ms"
-    )
-
-    def progress(s, v):
-        if not args.quiet:
-            print(f"step {s + 1:4d}/{cfg.steps}  J mean {np.mean(v):8.5f}  min {np.min(v):8.5f}  max {np.max(v):8.5f}")
-
-    res = R.polish_front(X, cond, model, cfg, fixed=fixed, progress=progress)
-    sim = F.batch_simulator(integ, cond, model)
-    _, fresh_key = R.refine_keys(cfg.seed)
-    t0 = time.perf_counter()
-    fe = R.fresh_front_evaluation(np.stack([res.x_start, res.x_end]), sim, fresh_key, n_fresh, boot_seed=cfg.seed)
-    fresh_s = time.perf_counter() - t0
-    hv0, hv1, gain = fe.hypervolume[0], fe.hypervolume[1], fe.gain[1]
-    if gain.value > 2 * gain.se:
-        verdict = "the polished front's hypervolume is larger on fresh throws"
-    elif gain.value < -2 * gain.se:
-        verdict = "the polished front's hypervolume is smaller on fresh throws"
-    else:
-        verdict = "no significant change of the hypervolume on fresh throws (|gain| <= 2 standard errors)"
-    run = _run_front_budget(args.front)
-    per_gen = None if run is None else run["pop"] * (1 + run["mc_samples"])
-    equiv = None if per_gen is None else res.trajectories / per_gen
-    say(f"fresh throws (n = {fe.n}, {F.describe_integrator(integ)}, hard sector; key independent of the SAA set):")
-    say(f"  hypervolume before {hv0.value:9.3f} ± {hv0.se:.3f}   after {hv1.value:9.3f} ± {hv1.se:.3f}")
-    say(f"  gain {gain.value:+.3f} ± {gain.se:.3f} (paired): {verdict}; both fronts together {fe.union.value:.3f}")
-    say(
-        f"  polish: {res.trajectories:,} trajectories in {res.wall_s:.1f} s ({res.compile_s:.1f} s compiling)"
-        + (
-            f" = {equiv:.2f} generations of the run (pop {run['pop']} x (1 + {run['mc_samples']}) = "
-            f"{per_gen:,} per generation)"
-            if run is not None and equiv is not None
-            else " (no run.json beside the front: generations not compared)"
-        )
-    )
-    members = []
-    for j in range(k):
-        members.append(
-            {
-                "row": j,
-                "weight": float(res.weights[j]),
-                "best_step": int(res.best_step[j]),
-                "start": {
-                    "design": V.as_dict(res.x_start[j]),
-                    "distance_m": _num(fe.distance[0, j]),
-                    "f2_m": _num(fe.f2[0, j]),
-                    "in_sector": bool(fe.feasible[0, j]),
-                },
-                "end": {
-                    "design": V.as_dict(res.x_end[j]),
-                    "distance_m": _num(fe.distance[1, j]),
-                    "f2_m": _num(fe.f2[1, j]),
-                    "in_sector": bool(fe.feasible[1, j]),
-                },
-                "in_sample_objective": [_num(v) for v in res.value[:, j]],
-            }
-        )
-        say(
-            f"  row {j:3d}  w {res.weights[j]:.3f}  distance {fe.distance[0, j]:7.3f} -> {fe.distance[1, j]:7.3f} m  "
-            f"F2 {fe.f2[0, j]:6.3f} -> {fe.f2[1, j]:6.3f} m" + ("" if fe.feasible[1, j] else "  OUT of sector")
-        )
-    doc = {
-        "front": str(args.front),
-        "objective": {
-            "name": "chebyshev",
-            "minimized": "max(w f1, (1 - w) f2) + 0.01 (f1 + f2), f = ((-legal distance, F2) - ideal) / scale; "
-            "w per member from its start (discus_jax.refine.chebyshev_weight)",
-        },
-        "hypervolume": {
-            "reference": list(HV_REF),
-            "objectives": "(-distance [m], F2 [m]) of the members whose nominal throw lands in the sector",
-            "fresh_samples": fe.n,
-            "before": _est(hv0),
-            "after": _est(hv1),
-            "gain": _est(gain),
-            "union": _est(fe.union),
-            "verdict": verdict,
-        },
-        "cost": {
-            "polish_trajectories": res.trajectories,
-            "fresh_trajectories": fe.trajectories,
-            "polish_wall_s": res.wall_s,
-            "polish_compile_s": res.compile_s,
-            "fresh_wall_s": fresh_s,
-            "nonfinite_member_steps": res.nonfinite_steps,
-            "run": run,
-            "trajectories_per_generation": per_gen,
-            "equivalent_generations": equiv,
-        },
-        "settings": _settings(args, cfg, cond, model, integ, fe.n),
-        "members": members,
-        "versions": versions(),
-    }
-    json_out.tmp.write_text(json.dumps(doc, indent=2) + "\n")
-    plot_polish(
-        fe.distance,
-        fe.f2,
-        fe.feasible,
-        png_out.tmp,
-        title=f"polish {k} members: hypervolume {hv0.value:.2f} -> {hv1.value:.2f} (fresh n = {fe.n})",
-    )
     say(f"files: {json_out.path}, {png_out.path}")

@@ -11,14 +11,9 @@ from .. import defaults
 from .. import variables as V
 from ..variables import InputError
 from . import flags as F
-from .outputs import Outputs
+from .outputs import Outputs, number_or_none
 
 __all__ = ["register", "run"]
-
-
-def _num(v):
-    v = float(v)
-    return v if math.isfinite(v) else None
 
 
 def register(sub):
@@ -88,26 +83,29 @@ def _run(args, x, cond, integ, model, plot) -> int:
         rows.append(
             {
                 "name": var.name,
-                "gradient": _num(s.gradient[i] * S.DISPLAY_SCALE[i]),
+                "gradient": number_or_none(s.gradient[i] * S.DISPLAY_SCALE[i]),
                 "gradient_unit": S.DISPLAY_UNITS[i],
                 "mc_half_width": float(V.MC_HALF_WIDTH[i]),
                 "mc_half_width_unit": var.unit,
-                "gradient_times_half_width_m": _num(s.gradient[i] * V.MC_HALF_WIDTH[i]),
-                "loss_minus_m": _num(s.loss_minus[i]),
-                "loss_plus_m": _num(s.loss_plus[i]),
-                "variance_linear_m2": _num(s.var_linear[i]),
-                "variance_sampled_alone_m2": {"value": _num(s.var_oat[i]), "se": _num(s.var_oat_se[i])},
-                "share_linear": _num(share_l[i]),
-                "share_sampled_alone": _num(share_s[i]),
+                "gradient_times_half_width_m": number_or_none(s.gradient[i] * V.MC_HALF_WIDTH[i]),
+                "loss_minus_m": number_or_none(s.loss_minus[i]),
+                "loss_plus_m": number_or_none(s.loss_plus[i]),
+                "variance_linear_m2": number_or_none(s.var_linear[i]),
+                "variance_sampled_alone_m2": {
+                    "value": number_or_none(s.var_oat[i]),
+                    "se": number_or_none(s.var_oat_se[i]),
+                },
+                "share_linear": number_or_none(share_l[i]),
+                "share_sampled_alone": number_or_none(share_s[i]),
             }
         )
     doc = {
         "design": V.as_dict(x),
-        "distance_m": _num(s.distance),
-        "variance_linear_m2": _num(np.sum(s.var_linear)),
-        "variance_sampled_m2": {"value": _num(s.var_total), "se": _num(s.var_total_se)},
-        "sd_linear_m": _num(math.sqrt(np.sum(s.var_linear))),
-        "sd_sampled_m": _num(math.sqrt(max(s.var_total, 0.0))),
+        "distance_m": number_or_none(s.distance),
+        "variance_linear_m2": number_or_none(np.sum(s.var_linear)),
+        "variance_sampled_m2": {"value": number_or_none(s.var_total), "se": number_or_none(s.var_total_se)},
+        "sd_linear_m": number_or_none(math.sqrt(np.sum(s.var_linear))),
+        "sd_sampled_m": number_or_none(math.sqrt(max(s.var_total, 0.0))),
         "samples_total": s.samples_total,
         "samples_alone_per_variable": s.samples_oat,
         "integrator": integ.json(),

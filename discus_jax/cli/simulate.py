@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import math
 from pathlib import Path
 
 import numpy as np
@@ -11,14 +10,9 @@ import numpy as np
 from .. import variables as V
 from ..variables import InputError
 from . import flags as F
-from .outputs import Outputs
+from .outputs import Outputs, number_or_none
 
 __all__ = ["register", "run", "flight_summary", "resolved", "not_resolved_error"]
-
-
-def _jsonable(v):
-    v = float(v)
-    return v if math.isfinite(v) else None
 
 
 def resolved(fl) -> np.ndarray:
@@ -38,15 +32,15 @@ def not_resolved_error(what: str = "the throw") -> InputError:
 def flight_summary(fl) -> dict:
     """The ``--json`` object of ``simulate``."""
     return {
-        "distance_m": _jsonable(fl.distance) if bool(fl.landed) else None,
-        "x_m": _jsonable(fl.x),
-        "y_m": _jsonable(fl.y),
-        "flight_time_s": _jsonable(fl.flight_time),
+        "distance_m": number_or_none(fl.distance) if bool(fl.landed) else None,
+        "x_m": number_or_none(fl.x),
+        "y_m": number_or_none(fl.y),
+        "flight_time_s": number_or_none(fl.flight_time),
         "in_sector": bool(fl.in_sector),
         "landed": bool(fl.landed),
         "resolved": bool(fl.resolved),
-        "max_height_m": _jsonable(fl.max_height),
-        "release_aoa_deg": _jsonable(fl.release_aoa_deg),
+        "max_height_m": number_or_none(fl.max_height),
+        "release_aoa_deg": number_or_none(fl.release_aoa_deg),
     }
 
 

@@ -27,7 +27,7 @@ from ..provenance import device_info, versions
 from ..variables import VARIABLES, as_dict
 from .checkpoint import RUN_JSON, atomic_write_text
 
-__all__ = ["HISTORY_COLUMNS", "PARETO_COLUMNS", "write_outputs", "write_run_json"]
+__all__ = ["HISTORY_COLUMNS", "PARETO_COLUMNS", "VARIABLE_COLUMNS", "read_pareto", "write_outputs", "write_run_json"]
 
 HISTORY_COLUMNS = (
     "generation",
@@ -59,6 +59,18 @@ SE_RULE = (
     "standard errors: F2 by the delta method, sqrt(n var(s)) / (2 (n - 1) F2) with s_i = (FD_i - FD_c)^2; "
     "mean distance std/sqrt(n); foul fraction sqrt(p (1 - p) / n)"
 )
+
+
+def read_pareto(run_dir: Path) -> dict[str, np.ndarray]:
+    """A run folder's ``pareto.csv`` as columns (``float[m]`` each); ``X`` holds the 14 variables
+    (``float[m, 14]``, Table 1 units, :data:`discus_jax.variables.NAMES` order)."""
+    import csv
+
+    with open(Path(run_dir) / "pareto.csv") as f:
+        rows = list(csv.DictReader(f))
+    cols = {k: np.array([float(r[k]) for r in rows]) for k in rows[0]} if rows else {}
+    cols["X"] = np.stack([cols[c] for c in VARIABLE_COLUMNS], axis=1) if rows else np.zeros((0, len(VARIABLES)))
+    return cols
 
 
 def write_run_json(out: Path, cfg):

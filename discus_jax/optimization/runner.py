@@ -40,7 +40,7 @@ from jax.core import Tracer
 
 from .. import pareto
 from ..objectives import HV_REF, objectives, sweet_spot_index
-from ..robustness import Robustness, make_robust_evaluator, pool_robustness
+from ..robustness import Robustness, evaluate_batched, make_robust_evaluator, pool_robustness
 from ..search import Population, SearchState
 from ..variables import GA_HIGH, GA_LOW
 from . import checkpoint, outputs
@@ -251,7 +251,7 @@ class Optimizer:
         n = int(self.cfg.final_samples)
         fresh, fresh_front, traj = None, np.ones(len(idx), bool), 0
         if n and len(idx):
-            fresh = self.final_evaluate.batched(X[idx].astype(np.float32), self.final_key, FINAL_BATCH)
+            fresh = evaluate_batched(self.final_evaluate, X[idx].astype(np.float32), self.final_key, FINAL_BATCH)
             traj = (-(-len(idx) // FINAL_BATCH)) * FINAL_BATCH * (1 + n)
         rep = search if fresh is None else fresh
         sweet = -1

@@ -354,6 +354,7 @@ def polish_front(
     config, aero, fixed, dtype, delta = _prepare(X0, aero, config, fixed, box)
     X0 = np.atleast_2d(np.asarray(X0, dtype=float))
     k = X0.shape[0]
+
     def throws(x):
         return saa_throws(x, delta, conditions, aero, tau=config.tau, dt=config.dt, t_max=config.t_max)
 

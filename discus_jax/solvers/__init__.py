@@ -35,6 +35,7 @@ class Solver(Protocol):
     def flat(self, y) -> Any: ...
 
 
+#: The package's one default solver: the inertial formulation, Lawson RK4, the per-throw step.
 DEFAULT_SOLVER: Solver = InertialLawsonRK4()
 
 #: Names of the solvers in configs (``run.json``) and on the command line (``--formulation``).

@@ -11,17 +11,17 @@ With the survivors' resampling (``OptimizeConfig.resample_survivors``, the defau
 the 500 parents are re-evaluated too: 51,000 per generation. ``--full`` also pays
 the final re-evaluation of the front (``final_samples = 1000`` per member).
 
-Default: build :class:`discus_jax.optimize.runner.Optimizer` for
+Default: build :class:`discus_jax.optimization.Optimizer` for
 ``OptimizeConfig(pop=500, mc_samples=50, generations=700)`` (the package's
 defaults otherwise: ``inertial`` formulation at its default step, float32),
 ``opt.init_state()`` (compiles and evaluates the initial population), then time
 ``opt.step(state, g)`` for ``g = 1 .. steps + 1``; the first step is reported
 separately (it compiles ask/tell) and excluded. Also times
-:func:`~discus_jax.optimize.runner.front_metrics` (hypervolume, printed each
+:func:`~discus_jax.optimization.runner.front_metrics` (hypervolume, printed each
 generation by ``run_optimization``). The 700-generation run is extrapolated as
 ``init + first step + 699 x (mean step + metrics)``.
 
-``--full`` runs :func:`discus_jax.optimize.runner.run_optimization` for real
+``--full`` runs :func:`discus_jax.optimization.run_optimization` for real
 (paper preset, ``--generations`` to shorten it) into a temporary folder (or
 ``--run-dir DIR``, kept for ``experiments/front_steps.py DIR``) and reports its
 wall time.
@@ -32,7 +32,7 @@ Two CPU devices are forced, as in ``throughput.py``. JSON goes to
 
 from __future__ import annotations
 
-from discus_jax.batch import use_cpu_devices  # noqa: I001
+from discus_jax.sharding import use_cpu_devices  # noqa: I001
 
 use_cpu_devices(2)
 
@@ -47,11 +47,10 @@ import time  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 import jax  # noqa: E402
-
-sys.path.insert(0, str(Path(__file__).resolve().parent))
 from machine import machine_info, write_json  # noqa: E402
 
-from discus_jax.optimize.runner import PRESETS, OptimizeConfig, Optimizer, front_metrics, run_optimization  # noqa: E402
+from discus_jax.optimization import PRESETS, OptimizeConfig, Optimizer, run_optimization  # noqa: E402
+from discus_jax.optimization.runner import front_metrics  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
 RESULTS = HERE / "results"

@@ -30,15 +30,13 @@ import sys
 import time
 from pathlib import Path
 
+import baselines as B
 import jax
 import numpy as np
+from machine import machine_info, write_json
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-import baselines as B  # noqa: E402
-from machine import machine_info, write_json  # noqa: E402
-
-from discus_jax.batch import make_batch_simulator  # noqa: E402
-from discus_jax.solvers import InertialLawsonRK4  # noqa: E402
+from discus_jax.batch import XLA, make_batch_simulator
+from discus_jax.solvers import InertialLawsonRK4
 
 HERE = Path(__file__).resolve().parent
 REF_CACHE = HERE / "results" / "reference_cache.npz"
@@ -126,7 +124,7 @@ def main(argv=None) -> int:
                 save()
                 return 0
             per_dev = -(-n // n_dev)
-            sim = make_batch_simulator(solver=solver, chunk=max(1, -(-per_dev // k)), backend="xla")
+            sim = make_batch_simulator(solver=solver, backend=XLA(chunk=max(1, -(-per_dev // k))))
             for sname in ("sweet", "ga"):
                 tag = f"  {name:<15} {k:2d} {n:9d} {sname:>6}"
                 if sname in rate and n / rate[sname] > a.budget_s:

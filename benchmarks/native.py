@@ -27,7 +27,8 @@ and recorded). Writes JSON (default ``benchmarks/results/native_<host>.json``).
 from __future__ import annotations
 
 # Two CPU devices before anything initializes the JAX backend (the XLA side's setting).
-from discus_jax.batch import make_batch_simulator, use_cpu_devices  # noqa: I001
+from discus_jax.batch import XLA, Native, make_batch_simulator  # noqa: I001
+from discus_jax.sharding import use_cpu_devices
 
 N_CPU_DEVICES = 2
 use_cpu_devices(N_CPU_DEVICES)
@@ -106,7 +107,7 @@ def main(argv=None):
             steps = native_flight(jnp.asarray(X, jnp.float32), aero=m, threads=threads, with_steps=True)[1]
             n_steps = int(np.sum(np.asarray(steps, np.int64)))
             for backend in backends:
-                sim = make_batch_simulator(aero=m, backend=backend, dtype=jnp.float32)
+                sim = make_batch_simulator(aero=m, backend=Native(threads=threads) if backend == "native" else XLA())
                 (t, cpu), fl = best_time(sim, X, a.reps)
                 used = cores if backend == "native" else N_CPU_DEVICES
                 r = {

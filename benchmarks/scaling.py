@@ -5,8 +5,8 @@ Usage::
 
     python benchmarks/scaling.py [--quick] [--parts mc,floor] [--out PATH]
 
-Two parts, on the package defaults (``InertialLawsonRK4()``, float32, chunk 256,
-2 forced CPU devices, the XLA backend):
+Two parts, on the package defaults (``InertialLawsonRK4()``, float32, ``discus_jax.defaults.CHUNK``
+throws per chunk, 2 forced CPU devices, the XLA backend):
 
 1. ``mc``: one robust evaluation (:func:`discus_jax.make_robust_evaluator`, the
    optimizer's per-generation call) of ``pop = 500`` candidates with ``n = 2 ... 100``
@@ -27,7 +27,7 @@ Timings: the fastest of 5 calls after a compile call. Printed and written as JSO
 
 from __future__ import annotations
 
-from discus_jax.batch import DEFAULT_CHUNK, use_cpu_devices  # noqa: I001
+from discus_jax.sharding import use_cpu_devices  # noqa: I001
 
 use_cpu_devices(2)
 
@@ -35,19 +35,17 @@ import argparse  # noqa: E402
 import dataclasses  # noqa: E402
 import os  # noqa: E402
 import platform  # noqa: E402
-import sys  # noqa: E402
 import time  # noqa: E402
 from pathlib import Path  # noqa: E402
 
+import baselines as B  # noqa: E402
 import jax  # noqa: E402
 import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
-
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-import baselines as B  # noqa: E402
 from machine import machine_info, write_json  # noqa: E402
 
-from discus_jax.batch import make_batch_simulator  # noqa: E402
+from discus_jax.batch import XLA, make_batch_simulator  # noqa: E402
+from discus_jax.defaults import CHUNK  # noqa: E402
 from discus_jax.robustness import make_robust_evaluator  # noqa: E402
 from discus_jax.step_rule import AUTO_STEP, step_for  # noqa: E402
 from discus_jax.throw import default_aero  # noqa: E402
@@ -84,7 +82,7 @@ def part_mc(sets, pop, ns):
         X = pool[:pop].astype(np.float32)
         rows = {}
         for n in ns:
-            ev = make_robust_evaluator(n=n, backend="xla")
+            ev = make_robust_evaluator(n=n, backend=XLA())
             t, _ = timed(ev, X, jax.random.key(0))
             thr = pop * (1 + n)
             rows[str(n)] = {"trajectories": thr, "seconds": t, "traj_per_s": thr / t}
@@ -100,8 +98,8 @@ def part_floor(sweet, reps=20):
     full = default_aero()
     X = sweet.astype(np.float32)
     sims = {
-        "full": make_batch_simulator(aero=full, backend="xla"),
-        "vacuum": make_batch_simulator(aero=dataclasses.replace(full, enabled=False), backend="xla"),
+        "full": make_batch_simulator(aero=full, backend=XLA()),
+        "vacuum": make_batch_simulator(aero=dataclasses.replace(full, enabled=False), backend=XLA()),
     }
     steps = {}
     for k, sim in sims.items():  # compile, and each model's own useful steps (real flight times)
@@ -155,7 +153,7 @@ def main(argv=None):
     if not parts <= ALL_PARTS:
         ap.error(f"--parts = {a.parts!r}: valid parts are {', '.join(sorted(ALL_PARTS))}")
     sets = {"sweet": B.sweet_spot_releases(16384, seed=0), "ga": B.ga_box_releases(16384, seed=1)}
-    res = {"machine": machine_info(), "chunk": DEFAULT_CHUNK}
+    res = {"machine": machine_info(), "chunk": CHUNK}
     print(
         f"scaling on {res['machine']['cpu_model']} ({res['machine']['cpu_count']} cores), "
         f"{len(jax.devices())} devices, load {os.getloadavg()[0]:.2f}",

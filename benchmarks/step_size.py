@@ -15,22 +15,19 @@ from __future__ import annotations
 import argparse
 import os
 import platform
-import sys
 import time
 from pathlib import Path
 
-from discus_jax.batch import use_cpu_devices
+from discus_jax.sharding import use_cpu_devices
 
 use_cpu_devices(2)
 
 import jax  # noqa: E402
 import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
-
-sys.path.insert(0, str(Path(__file__).resolve().parent))
 from machine import machine_info, write_json  # noqa: E402
 
-from discus_jax.batch import make_batch_simulator  # noqa: E402
+from discus_jax.batch import XLA, make_batch_simulator  # noqa: E402
 from discus_jax.reference import reference_flight  # noqa: E402
 from discus_jax.solvers import BodyRK4, InertialLawsonRK4  # noqa: E402
 from discus_jax.variables import GA_HIGH, GA_LOW, MC_HALF_WIDTH, SWEET_SPOT  # noqa: E402
@@ -73,7 +70,7 @@ def main():
         print(f"-- {sname}: reference on {args.n_ref} releases in {time.perf_counter() - t:.1f} s")
         for form, steps in STEPS.items():
             for dt in steps:
-                sim = make_batch_simulator(solver=solver_of(form, dt), dtype=jnp.float32, backend="xla")
+                sim = make_batch_simulator(solver=solver_of(form, dt), backend=XLA())  # float32
                 d = np.asarray(sim(X[: args.n_ref]).distance, dtype=float)
                 err = np.abs(d - ref)
                 jax.block_until_ready(sim(X[: args.batch]).distance)  # compile for the batch shape

@@ -33,7 +33,7 @@ written as JSON (default ``benchmarks/results/throughput_<host>.json``;
 from __future__ import annotations
 
 # Two CPU devices before anything initializes the JAX backend.
-from discus_jax.batch import DEFAULT_CHUNK, make_batch_simulator, use_cpu_devices  # noqa: I001
+from discus_jax.sharding import use_cpu_devices  # noqa: I001
 
 N_CPU_DEVICES = 2
 use_cpu_devices(N_CPU_DEVICES)
@@ -47,13 +47,13 @@ import sys  # noqa: E402
 import time  # noqa: E402
 from pathlib import Path  # noqa: E402
 
+import baselines as B  # noqa: E402
 import jax  # noqa: E402
 import numpy as np  # noqa: E402
-
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-import baselines as B  # noqa: E402
 from machine import machine_info, write_json  # noqa: E402
 
+from discus_jax.batch import XLA, Native, make_batch_simulator  # noqa: E402
+from discus_jax.defaults import CHUNK  # noqa: E402
 from discus_jax.solvers import BodyRK4, InertialLawsonRK4  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
@@ -171,7 +171,7 @@ def main(argv=None):
 
     info = machine_info()
     gpu = info["platform"] != "cpu"
-    chunk = a.chunk or (None if gpu else DEFAULT_CHUNK)
+    chunk = a.chunk or (None if gpu else CHUNK)
     print("== machine")
     print(
         f"  host {info['host']}  cpu {info['cpu_model']}  cores {info['cpu_count']} (affinity {info['cpu_affinity']})"
@@ -230,10 +230,13 @@ def main(argv=None):
         f"  {'variant':<13} {'dt':>6} {'batch':>9} {'set':>6} {'traj/s':>12} {'call s':>8} {'compile s':>9} {'peak RSS MiB':>12}"
     )
     for form in forms:
-        kw = dict(solver=VARIANTS[form][2], backend=VARIANTS[form][3], dtype=jax.numpy.float32)
+        solver, native = VARIANTS[form][2], VARIANTS[form][3] == "native"
         dt_txt = _dt_label(VARIANTS[form][1])
-        if chunk:
-            kw["chunk"] = chunk
+
+        def simulator(chunk):
+            """The variant's float32 batch simulator (XLA with ``chunk`` throws per vmapped chunk)."""
+            return make_batch_simulator(solver=solver, backend=Native() if native else XLA(chunk=chunk or CHUNK))
+
         entry = {
             "formulation": VARIANTS[form][0],
             "dt": VARIANTS[form][1],
@@ -256,11 +259,7 @@ def main(argv=None):
             if not todo:
                 rec["skipped"] = "all sets over budget"
                 continue
-            sim = (
-                make_batch_simulator(**kw)
-                if not gpu or a.chunk
-                else make_batch_simulator(**kw, chunk=max(1, n // len(jax.devices())))
-            )
+            sim = simulator(chunk if not gpu or a.chunk else max(1, n // len(jax.devices())))
             dists = {}
             for k, sname in enumerate(todo):
                 Xs = sets[sname][:n]

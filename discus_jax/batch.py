@@ -254,6 +254,30 @@ class BatchSimulator:
     def __call__(self, x) -> Flight:
         return self.fn(x)
 
+    def in_chunks(self, x, rows: int = 32768, progress: Callable[[int, int], None] | None = None) -> Flight:
+        """The flights of ``x: float[B, 14]`` as NumPy arrays, ``rows`` throws per call (the last call
+        padded with copies of its first row, so one compiled shape serves all): a long batch shows
+        its progress (``progress(done, total)`` after each call) and a Ctrl-C ends it after the
+        call in flight."""
+        x = np.asarray(x)
+        b = len(x)
+        if b <= rows:
+            out = jax.tree_util.tree_map(np.asarray, self(x)._replace(trajectory=None))
+            if progress is not None:
+                progress(b, b)
+            return out
+        parts = []
+        for s in range(0, b, rows):
+            xs = x[s : s + rows]
+            pad = rows - len(xs)
+            if pad:
+                xs = np.concatenate([xs, np.repeat(xs[:1], pad, axis=0)])
+            fl = jax.tree_util.tree_map(np.asarray, self(xs)._replace(trajectory=None))
+            parts.append(jax.tree_util.tree_map(lambda a, k=rows - pad: a[:k], fl))
+            if progress is not None:
+                progress(min(s + rows, b), b)
+        return jax.tree_util.tree_map(lambda *a: np.concatenate(a), *parts)
+
 
 def make_batch_simulator(
     conditions: Conditions = Conditions(),

@@ -189,20 +189,45 @@ def validate_design(x, *, flags: bool = False) -> np.ndarray:
     x = np.asarray(x, dtype=float)
     if x.shape[-1:] != (N_VARS,):
         raise InputError(f"a design has {N_VARS} variables ({', '.join(NAMES)}); got shape {x.shape}")
-    for i, var in enumerate(VARIABLES):
-        label = var.flag if flags else var.name
+    for i, var in enumerate(VARIABLES):  # every design at once; the first bad value is named
         vals = np.atleast_1d(x[..., i]).ravel()
-        for val in vals:
-            if not np.isfinite(val):
-                raise InputError(f"{label} = {val}: must be a finite number ({var.unit})")
-            if var.name in _PHYSICAL:
-                lo, hi, lo_open, hi_open = _PHYSICAL[var.name]
-                bad = (val <= lo if lo_open else val < lo) or (val >= hi if hi_open else val > hi)
-                if bad:
-                    raise InputError(
-                        f"{label} = {val:g} {var.unit}: valid range is {_range_text(lo, hi, lo_open, hi_open)} {var.unit}"
-                    )
+        bad = ~np.isfinite(vals)
+        if var.name in _PHYSICAL:
+            lo, hi, lo_open, hi_open = _PHYSICAL[var.name]
+            with np.errstate(invalid="ignore"):
+                bad |= (vals <= lo if lo_open else vals < lo) | (vals >= hi if hi_open else vals > hi)
+        if not bad.any():
+            continue
+        label, val = (var.flag if flags else var.name), vals[int(np.argmax(bad))]
+        if not np.isfinite(val):
+            raise InputError(f"{label} = {val}: must be a finite number ({var.unit})")
+        lo, hi, lo_open, hi_open = _PHYSICAL[var.name]
+        raise InputError(
+            f"{label} = {val:g} {var.unit}: valid range is {_range_text(lo, hi, lo_open, hi_open)} {var.unit}"
+        )
+    _check_geometry(x, flags)
     return x
+
+
+def _check_geometry(x, flags: bool) -> None:
+    """The sizes must make a discus (each over every design, the first offender named): the flat
+    centre and the two rims inside the diameter (``D_FCA + 2 R_MR < w``), the rim inside the
+    thickness (``2 R_MR <= THK``), and a disc thinner than it is wide (``THK < w``)."""
+    col = {n: np.atleast_1d(x[..., index(n)]).ravel() for n in ("d_fca", "r_mr", "thk", "w")}
+    lab = {n: (VARIABLES[index(n)].flag if flags else n) for n in col}
+    d, r, t, w = col["d_fca"], col["r_mr"], col["thk"], col["w"]
+    rules = (
+        (d + 2 * r < w, "the flat centre and the rims (D_FCA + 2 R_MR = {s:g} mm) must fit inside the diameter "
+         "(valid: D_FCA + 2 R_MR < w)", ("d_fca", "r_mr", "w"), d + 2 * r),
+        (2 * r <= t, "the rim (2 R_MR = {s:g} mm) must fit inside the thickness (valid: 2 R_MR <= THK)",
+         ("r_mr", "thk"), 2 * r),
+        (t < w, "a discus is thinner than it is wide (valid: THK < w)", ("thk", "w"), t),
+    )  # fmt: skip
+    for ok, why, names, size in rules:
+        if not ok.all():
+            k = int(np.argmin(ok))
+            given = ", ".join(f"{lab[n]} = {col[n][k]:g} mm" for n in names)
+            raise InputError(f"{given}: {why.format(s=size[k])}")
 
 
 @dataclasses.dataclass(frozen=True)

@@ -1,7 +1,7 @@
 """NSGA-II, ARGA and the scalarized CMA-ES at equal trajectory budgets, several seeds each.
 
-Each algorithm of :data:`discus_jax.optimize.algorithms.ALGORITHMS` runs through
-:func:`discus_jax.optimize.runner.run_optimization` (the library's generation loop: survivors
+Each algorithm of :data:`discus_jax.search.ALGORITHMS` runs through
+:func:`discus_jax.optimization.run_optimization` (the library's generation loop: survivors
 resampled each generation, the final front re-evaluated on fresh samples) on the seed's
 problem (maximize the distance, minimize F2 of eq 18, subject to g1 > 0), with the same
 population ``pop``, n = ``mc_samples`` plain MC perturbations, ``final_samples`` fresh ones and the
@@ -12,7 +12,7 @@ default backend (``auto``: the native CPU kernel where it builds).
 resampled survivors, ``pop (1 + n) + G [λ (1 + n) + pop (1 + n)]``), not counting the final
 re-evaluation (a measurement, ``final_samples`` per front member for every algorithm). NSGA-II's
 ``pop`` and ``generations`` set the target; each other algorithm gets the number of generations
-whose planned total (:func:`~discus_jax.optimize.runner.planned_trajectories`) is nearest to it,
+whose planned total (:func:`~discus_jax.optimization.runner.planned_trajectories`) is nearest to it,
 and the script stops if a total differs from the target by more than ``--tolerance`` (2 %). With
 λ = ``pop`` for NSGA-II and ARGA and ``cmaes_k × (pop // cmaes_k)`` = ``pop`` for the CMA-ES
 (``pop`` a multiple of ``cmaes_k``), the totals are equal.
@@ -21,13 +21,13 @@ and the script stops if a total differs from the target by more than ``--toleran
 feasible non-dominated members of the final population or archive) with F1 = -(nominal
 distance) and F2 re-estimated on ``final_samples`` fresh perturbations (keys independent of the
 search's), reference point :data:`discus_jax.objectives.HV_REF` = (F1, F2) = (0 m, 5 m), computed
-with :func:`discus_jax.optimize.pareto.hypervolume_2d` (checked against ``moocore``). The
+with :func:`discus_jax.pareto.hypervolume_2d` (checked against ``moocore``). The
 per-generation hypervolume of ``history.csv`` uses the F2 the population was selected with (n =
 ``mc_samples``, pooled over resamplings): it is biased high by the selection and is drawn as
 such, with the fresh final value as each curve's end marker.
 
 The search and final evaluators are built once (by the first run's
-:class:`~discus_jax.optimize.runner.Optimizer`) and shared by all runs: with the ``mc`` sampler
+:class:`~discus_jax.optimization.Optimizer`) and shared by all runs: with the ``mc`` sampler
 and no common random numbers they do not depend on the seed (the keys do), and every run
 evaluates ``pop`` rows a call, so one compilation serves all.
 
@@ -52,18 +52,18 @@ import time
 from dataclasses import replace
 from pathlib import Path
 
-from discus_jax.batch import use_cpu_devices
+from discus_jax.sharding import use_cpu_devices
 
 N_DEVICES = use_cpu_devices()  # one XLA CPU device per core, before JAX starts
 
 import jax  # noqa: E402
 import numpy as np  # noqa: E402
+from common import hypervolume  # noqa: E402
 
 from discus_jax.objectives import HV_REF  # noqa: E402
-from discus_jax.optimize import pareto  # noqa: E402
-from discus_jax.optimize.algorithms import ALGORITHMS  # noqa: E402
-from discus_jax.optimize.config import OptimizeConfig  # noqa: E402
-from discus_jax.optimize.runner import Optimizer, planned_trajectories, run_optimization  # noqa: E402
+from discus_jax.optimization import OptimizeConfig, Optimizer, run_optimization  # noqa: E402
+from discus_jax.optimization.outputs import read_pareto  # noqa: E402
+from discus_jax.optimization.runner import planned_trajectories  # noqa: E402
 
 ORDER = ("nsga2", "arga", "cmaes-scalarized")
 LABEL = {"nsga2": "NSGA-II", "arga": "ARGA", "cmaes-scalarized": "scalarized CMA-ES"}
@@ -85,15 +85,8 @@ CSV_COLUMNS = (
 )
 
 
-def hypervolume(F) -> float:
-    """Hypervolume of ``F: float[k, 2]`` (minimization) with reference :data:`HV_REF`."""
-    F = np.asarray(F, np.float64).reshape(-1, 2)
-    if not len(F):
-        return 0.0
-    return float(pareto.hypervolume_2d(F, np.asarray(HV_REF, np.float64)))
-
-
 def hypervolume_moocore(F) -> float:
+    """Hypervolume of ``F: float[k, 2]`` (minimization) by ``moocore``, the check of the package's."""
     import moocore
 
     F = np.asarray(F, np.float64).reshape(-1, 2)
@@ -122,7 +115,8 @@ def matched_configs(base: OptimizeConfig, tolerance: float) -> dict[str, Optimiz
     return out
 
 
-def read_csv(path: Path) -> dict[str, np.ndarray]:
+def read_history(path: Path) -> dict[str, np.ndarray]:
+    """A run's ``history.csv`` as columns."""
     with open(path) as f:
         rows = list(csv.DictReader(f))
     cols = rows[0].keys() if rows else []
@@ -145,8 +139,8 @@ def one_run(cfg: OptimizeConfig, run_dir: Path, shared: Optimizer | None, log):
     t0 = time.perf_counter()
     run_optimization(cfg, run_dir, progress=progress, optimizer=opt)
     wall = time.perf_counter() - t0
-    hist = read_csv(run_dir / "history.csv")
-    front = read_csv(run_dir / "pareto.csv")
+    hist = read_history(run_dir / "history.csv")
+    front = read_pareto(run_dir)
     d, f2, f2s = front["distance_m"], front["f2_m"], front["f2_search_m"]
     F = np.stack([-d, f2], axis=1)
     row = {
@@ -155,7 +149,7 @@ def one_run(cfg: OptimizeConfig, run_dir: Path, shared: Optimizer | None, log):
         "pop": int(cfg.pop),
         "generations": int(cfg.generations),
         "trajectories": int(hist["evaluations"][-1]),
-        "hv_fresh": hypervolume(F),
+        "hv_fresh": hypervolume(d, f2),
         "hv_selection": float(hist["hypervolume"][-1]),
         "best_distance_m": float(d.max()),
         "min_f2_fresh_m": float(f2.min()),
@@ -295,9 +289,7 @@ def main(argv=None):
     for name, c in cfgs.items():
         print(f"{LABEL[name]}: pop {c.pop}, {c.generations} generations, {planned_trajectories(c)[0]:,} trajectories")
 
-    from discus_jax.native import resolve_backend
-
-    backend = resolve_backend(base.backend, base.aero_model(), solver=base.solver())
+    backend = base.backend_object().resolve(base.aero_model(), base.solver(), np.float32).name
     tmp = None
     if a.keep_runs is None:
         tmp = tempfile.TemporaryDirectory(prefix="algorithms-")
@@ -361,7 +353,7 @@ def main(argv=None):
         "hv_fresh": (
             f"hypervolume of the reported front (pareto.csv) with F1 = -nominal distance and F2 re-estimated on "
             f"n = {a.final_samples} fresh mc perturbations (keys independent of the search's); "
-            "discus_jax.optimize.pareto.hypervolume_2d"
+            "discus_jax.pareto.hypervolume_2d"
         ),
         "hv_fresh_max_abs_difference_moocore": moocore_diff,
         "hv_selection": (
@@ -390,12 +382,7 @@ def main(argv=None):
             "resample_survivors": True,
             "quick": bool(a.quick),
         },
-        "algorithm_settings": {
-            "nsga2": "optimize.nsga2 defaults (SBX, polynomial mutation, lambda = mu = pop)",
-            "arga": "optimize.arga.ARGAConfig defaults: " + repr(ALGORITHMS["arga"](cfgs["arga"], *_box()).config),
-            "cmaes-scalarized": "optimize.cmaes.CMAESConfig: "
-            + repr(ALGORITHMS["cmaes-scalarized"](cfgs["cmaes-scalarized"], *_box()).config),
-        },
+        "algorithm_settings": {name: repr(c.search()) for name, c in cfgs.items()},  # discus_jax.search objects
         **compare(rows),
         "machine": {
             "host": platform.node(),
@@ -421,12 +408,6 @@ def main(argv=None):
             f"{'separated' if v['ranges_separated'] else 'overlap'}, Mann-Whitney p = {v['mann_whitney_p']:.3f}"
         )
     print(f"budgets {target:,} trajectories (mismatch {mismatch:.1%}); backend {backend}; {wall:.0f} s; wrote {a.out}")
-
-
-def _box():
-    from discus_jax.variables import GA_HIGH, GA_LOW
-
-    return np.asarray(GA_LOW, np.float32), np.asarray(GA_HIGH, np.float32)
 
 
 if __name__ == "__main__":

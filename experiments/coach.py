@@ -8,23 +8,24 @@ roll, P, Q, R) are optimized, in Table 1's GA box, for the seed's two objectives
 
     minimize F1 = -distance (eq 17) and F2 (eq 18),  subject to g1 > 0 (eq 19),
 
-by NSGA-II (``discus_jax.optimize.nsga2``, driven by ask/tell so that every generation gets fresh
+by NSGA-II (``discus_jax.search.NSGA2``, driven by ask/tell so that every generation gets fresh
 perturbations) with ``discus_jax.robustness.make_robust_evaluator`` at each release speed; the
-six equipment values are inserted before evaluation. The evaluator perturbs all 14 variables
-(it has no mask): the thrower's ±5 deg / ±0.1 rev/s and the discus's manufacturing tolerance
-(±0.0001 kg m^2, ±5 g, ±0.1 mm) of Table 1's MC ranges. Per speed the coach's release is the
-member of the final front (feasible, non-dominated), or Table 2's own release if it does better,
-with the highest expected legal distance on ``--n-select`` fresh perturbations (the same set for
-every candidate); being a maximum over noisy
-estimates, it is then re-evaluated on ``n_fresh`` new perturbations (independent keys) for the
-table. The front's sweet spot by the runner's knee rule (nearest the ideal point after
-normalizing distance and F2) is re-evaluated the same way for comparison: eq 18 does not see
-fouls, so the knee can foul often. So is Table 2's own release (the seed's 26 m/s skill) with
-this discus at each speed, the baseline the coach's release has to beat. Reported for the coach's release (all 14 perturbed, standard
-errors):
+six equipment values are inserted before evaluation (``common.SubsetProblem``, shared with
+``designer.py``). The evaluator perturbs all 14 variables (it has no mask): the thrower's ±5 deg
+/ ±0.1 rev/s and the discus's manufacturing tolerance (±0.0001 kg m^2, ±5 g, ±0.1 mm) of Table
+1's MC ranges. Per speed the coach's release is the member of the final front (feasible,
+non-dominated), or Table 2's own release if it does better, with the highest expected legal
+distance on ``--n-select`` fresh perturbations (the same set for every candidate); being a
+maximum over noisy estimates, it is then re-evaluated on ``n_fresh`` new perturbations
+(independent keys) for the table (every fresh figure by ``discus_jax.robustness.evaluate``). The
+front's sweet spot by the runner's knee rule (nearest the ideal point after normalizing distance
+and F2) is re-evaluated the same way for comparison: eq 18 does not see fouls, so the knee can
+foul often. So is Table 2's own release (the seed's 26 m/s skill) with this discus at each
+speed, the baseline the coach's release has to beat. Reported for the coach's release (all 14
+perturbed, standard errors):
 
 - expected legal distance E[FD_i · 1{in sector}] (a foul scores 0 m), F2 (eq 18), foul fraction;
-- metres per degree of release error, from ``discus_jax.sensitivity`` (float64): the gradient of
+- metres per degree of release error, from ``discus_jax.sensitivities`` (float64): the gradient of
   distance per angle (m/deg; m/(rev/s) for the spins; reverse mode through the flight), the
   metres lost for an error of one MC half-width in that variable alone (-5 / +5 deg, -0.1 / +0.1
   rev/s; simulated, not linearized: both positive means the release sits near a maximum in that
@@ -49,15 +50,18 @@ import json
 import time
 from pathlib import Path
 
-from discus_jax.batch import use_cpu_devices
+from discus_jax.sharding import use_cpu_devices
 
 N_DEVICES = use_cpu_devices()  # one XLA CPU device per core, before JAX starts
 
 import jax  # noqa: E402
 import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
+from common import SubsetProblem, figures, fresh_stats  # noqa: E402
 
-from discus_jax.optimize import pareto  # noqa: E402
+from discus_jax import pareto  # noqa: E402
+from discus_jax.defaults import FRESH_SAMPLES, OAT_SAMPLES  # noqa: E402
+from discus_jax.robustness import evaluate  # noqa: E402
 from discus_jax.variables import GA_HIGH, GA_LOW, MC_HALF_WIDTH, NAMES, SWEET_SPOT, index  # noqa: E402
 
 SKILL = NAMES[:8]
@@ -68,125 +72,25 @@ SOURCE_NOTE = {"front": "", "table2": "  (Table 2's release: no front member did
 SEED = {"speed_m_s": 26.0, "distance_m": 78.82, "f2_table2_m": 0.72, "f2_text_m": 0.48}
 
 
-def make_problem(speed: float, n: int, pop: int, low, high):
-    """All library calls of this script (and of ``designer.py``), at one release speed.
-
-    Returns ``evaluate(X: float[pop, 14], key) -> (F float[pop, 2], cv float[pop], rob)`` (the
-    robust evaluator of ``robustness.make_robust_evaluator`` with the runner's objectives
-    ``objectives.objectives``), ``optimize(key, generations, embed) -> (X, F, cv)`` (NSGA-II
-    over the free variables in the box ``low``, ``high`` by ``optimize.nsga2`` ask/tell, fresh
-    evaluator key per generation; ``embed`` maps the free variables to 14-variable designs), and ``sweet(F, cv) -> int`` (``objectives.sweet_spot_index``). Every call
-    uses ``pop`` rows, so each speed compiles one evaluator.
-    """
-    import jax.numpy as jnp
-
-    from discus_jax.objectives import objectives, sweet_spot_index
-    from discus_jax.optimize import nsga2
-    from discus_jax.robustness import make_robust_evaluator
-    from discus_jax.variables import Conditions
-
-    ev = make_robust_evaluator(Conditions(speed=float(speed)), n=int(n), backend="auto")  # native CPU kernel
-
-    def evaluate(X, key):
-        rob = ev(np.asarray(X, np.float32), key)
-        F, cv, _ = objectives(rob)
-        return np.asarray(F, float), np.asarray(cv, float), rob
-
-    cfg = nsga2.NSGA2Config(pop_size=int(pop))
-    low, high = jnp.asarray(low, jnp.float32), jnp.asarray(high, jnp.float32)
-
-    def optimize(key, generations: int, embed):
-        k_alg, k_eval = jax.random.split(key)
-        k0, k1 = jax.random.split(k_alg)
-        X = nsga2.init(k0, low, high, cfg)
-        F, cv, _ = evaluate(embed(X), jax.random.fold_in(k_eval, 0))
-        state = nsga2.initial_state(k1, X, jnp.asarray(F, jnp.float32), jnp.asarray(cv, jnp.float32))
-        for g in range(1, generations + 1):
-            X, _ = nsga2.ask(state, low, high, cfg)
-            F, cv, _ = evaluate(embed(X), jax.random.fold_in(k_eval, g))
-            state = nsga2.tell(state, X, jnp.asarray(F, jnp.float32), jnp.asarray(cv, jnp.float32), cfg)
-        return np.asarray(state.X, float), np.asarray(state.F, float), np.asarray(state.cv, float)
-
-    def sweet(F, cv):
-        return int(sweet_spot_index(jnp.asarray(F), jnp.asarray(cv)))
-
-    return evaluate, optimize, sweet
-
-
-def embed(X8):
-    """Skill ``[B, 8]`` + Table 2's equipment -> designs ``[B, 14]`` (Table 1 units)."""
-    X8 = np.asarray(X8, float)
-    return np.concatenate([X8, np.tile(EQUIPMENT, (len(X8), 1))], axis=1)
-
-
-def nominal(evaluate, X, pop, key):
-    """Nominal distance, landed and in-sector of designs ``X[B, 14]`` (batches of ``pop`` rows)."""
-    d, lnd, ins = [], [], []
-    for s in range(0, len(X), pop):
-        b = X[s : s + pop]
-        Xp = np.concatenate([b, np.repeat(b[:1], pop - len(b), axis=0)])
-        _, _, rob = evaluate(Xp, jax.random.fold_in(key, s))
-        dd, ll, gg = (np.asarray(v)[: len(b)] for v in (rob.distance, rob.landed, rob.g1))
-        d.append(np.where(ll, dd, 0.0).astype(float))
-        lnd.append(ll.astype(bool))
-        ins.append(ll & (gg > 0))
-    return np.concatenate(d), np.concatenate(lnd), np.concatenate(ins)
-
-
-def fresh(evaluate, x, n_fresh, pop, key):
-    """Eq 18 and expected legal distance of design ``x[14]`` on ``n_fresh`` fresh perturbations
-    (all 14 variables, uniform in the MC ranges), with standard errors."""
-    from discus_jax.robustness import perturbations
-
-    delta = np.asarray(perturbations(key, 1, n_fresh, "mc"), float)[0] * MC_HALF_WIDTH
-    d0, l0, _ = nominal(evaluate, x[None], pop, jax.random.fold_in(key, 1))
-    fd, _, ins = nominal(evaluate, x[None] + delta, pop, jax.random.fold_in(key, 2))
-    fc = float(d0[0]) if l0[0] else 0.0
-    dev2 = (fd - fc) ** 2
-    f2 = float(np.sqrt(dev2.sum() / (n_fresh - 1)))
-    legal = np.where(ins, fd, 0.0)
-    foul = (~ins).astype(float)
-    sq = np.sqrt(n_fresh)
-    return {
-        "distance_m": fc,
-        "f2_m": f2,
-        "f2_se_m": float(dev2.std(ddof=1) / (2 * f2 * sq)) if f2 > 0 else 0.0,
-        "expected_legal_m": float(legal.mean()),
-        "expected_legal_se_m": float(legal.std(ddof=1) / sq),
-        "mean_distance_m": float(fd.mean()),
-        "foul_fraction": float(foul.mean()),
-        "foul_fraction_se": float(foul.std(ddof=1) / sq),
-    }
-
-
-def expected_legal(speed, X, n, key):
-    """Expected legal distance E[FD_i 1{in sector}] of designs ``X[k, 14]`` on the same ``n``
-    perturbations (uniform in the MC ranges, all 14 variables): ``float[k]`` [m]."""
-    from discus_jax.batch import make_batch_simulator
-    from discus_jax.robustness import perturbations
-    from discus_jax.variables import Conditions
-
-    delta = np.asarray(perturbations(key, 1, n, "mc"), float)[0] * MC_HALF_WIDTH
-    allx = (X[:, None, :] + delta[None]).reshape(-1, len(NAMES))
-    fl = make_batch_simulator(Conditions(speed=float(speed)), backend="auto")(allx)
-    ok = np.asarray(fl.landed) & np.asarray(fl.in_sector)
-    return np.where(ok, np.asarray(fl.distance, float), 0.0).reshape(len(X), n).mean(axis=1)
+def make_problem(speed: float, n: int, pop: int) -> SubsetProblem:
+    """The 8 skill variables free in Table 1's GA box, Table 2's equipment fixed, at ``speed``."""
+    return SubsetProblem(speed, n, pop, np.arange(8), SWEET_SPOT, GA_LOW[:8], GA_HIGH[:8])
 
 
 def sensitivities(speed, x, key, n: int, m: int):
-    """``discus_jax.sensitivity`` of the release ``x[14]`` at ``speed``, for the 8 skill variables.
+    """:func:`discus_jax.sensitivities.sensitivity` of the release ``x[14]`` at ``speed``, for the 8 skill variables.
 
     Per variable: the gradient of distance (m per deg, m per rev/s; reverse mode through the
     flight at the throw's own step), the simulated loss for an error of one MC half-width alone
     (±5 deg, ±0.1 rev/s), that loss per unit of error, and the first-order share of the variance
     of distance under the full 14-variable perturbation; also the first-order and sampled SD."""
-    from discus_jax import sensitivity as S
     from discus_jax.batch import make_batch_simulator
+    from discus_jax.sensitivities import sensitivity
     from discus_jax.variables import VARIABLES, Conditions
 
     cond = Conditions(speed=float(speed))
-    sim = make_batch_simulator(cond, dtype=jnp.float64, backend="auto")
-    s = S.sensitivity(np.asarray(x, float), sim, cond, key=key, n=n, m=m)
+    sim = make_batch_simulator(cond, dtype=jnp.float64)
+    s = sensitivity(np.asarray(x, float), sim, cond, key=key, n=n, m=m)
     share = s.share_linear
     out = {}
     for nm in ANGLES + SPINS:
@@ -223,8 +127,12 @@ def main(argv=None):
     p.add_argument("--n", type=int, default=30, help="MC perturbations per candidate during the search")
     p.add_argument("--n-fresh", type=int, default=2048, help="fresh perturbations for the chosen release")
     p.add_argument("--n-select", type=int, default=500, help="fresh perturbations to pick the release on the front")
-    p.add_argument("--n-sens", type=int, default=2000, help="throws for the sampled variance of the sensitivity")
-    p.add_argument("--n-sens-alone", type=int, default=200, help="throws per variable perturbed alone (sensitivity)")
+    p.add_argument(
+        "--n-sens", type=int, default=FRESH_SAMPLES, help="throws for the sampled variance of the sensitivity"
+    )
+    p.add_argument(
+        "--n-sens-alone", type=int, default=OAT_SAMPLES, help="throws per variable perturbed alone (sensitivity)"
+    )
     p.add_argument("--seed", type=int, default=0)
     p.add_argument(
         "--quick",
@@ -249,23 +157,25 @@ def main(argv=None):
     rows = []
     for si, speed in enumerate(a.speeds):
         ts = time.perf_counter()
-        evaluate, optimize, sweet = make_problem(speed, a.n, a.pop, GA_LOW[:8], GA_HIGH[:8])
+        prob = make_problem(speed, a.n, a.pop)
+        sim = prob.simulator
         k_opt, k_fresh, k_fd = jax.random.split(jax.random.fold_in(root, si), 3)
-        X8, F, cv = optimize(k_opt, a.generations, embed)
-        k_knee = sweet(F, cv)
+        X8, F, cv = prob.optimize(k_opt, a.generations)
+        k_knee = prob.sweet(F, cv)
         front = np.nonzero(np.asarray(pareto.pareto_mask(jnp.asarray(F), jnp.asarray(cv))))[0]
         k_sel, k_fresh, k_knee_fresh = jax.random.split(k_fresh, 3)
-        # candidates: the front's members and Table 2's release (the known baseline), same perturbations
-        legal = expected_legal(speed, np.concatenate([embed(X8[front]), table2_skill[None]]), a.n_select, k_sel)
+        # candidates: the front's members and Table 2's release (the known baseline), the same
+        # n_select perturbations for all (common random numbers)
+        cand = np.concatenate([prob.embed(X8[front]), table2_skill[None]])
+        legal = evaluate(cand, sim, k_sel, a.n_select, crn=True).expected_legal
         best = int(np.argmax(legal))
         from_front = best < len(front)
         k = int(front[best]) if from_front else -1
-        x = embed(X8[k : k + 1])[0] if from_front else table2_skill.copy()
-        fr = fresh(evaluate, x, a.n_fresh, a.pop, k_fresh)
-        knee = fresh(evaluate, embed(X8[k_knee : k_knee + 1])[0], a.n_fresh, a.pop, k_knee_fresh)
+        x = prob.embed(X8[k : k + 1])[0] if from_front else table2_skill.copy()
+        fr = fresh_stats(x, sim, k_fresh, a.n_fresh)
+        knee = fresh_stats(prob.embed(X8[k_knee : k_knee + 1])[0], sim, k_knee_fresh, a.n_fresh)
         sens = sensitivities(speed, x, k_fd, a.n_sens, a.n_sens_alone)
-        d_t2, _, ins_t2 = nominal(evaluate, table2_skill[None], a.pop, k_fd)
-        t2 = fresh(evaluate, table2_skill, a.n_fresh, a.pop, jax.random.fold_in(k_fd, 2))
+        t2 = figures(evaluate(table2_skill[None], sim, jax.random.fold_in(k_fd, 2), a.n_fresh))
         rows.append(
             {
                 "speed_m_s": speed,
@@ -281,8 +191,8 @@ def main(argv=None):
                     "fresh": knee,
                 },
                 "sensitivity": sens,
-                "table2_release_distance_m": float(d_t2[0]),
-                "table2_release_in_sector": bool(ins_t2[0]),
+                "table2_release_distance_m": t2["distance_m"],
+                "table2_release_in_sector": t2["in_sector"],
                 "table2_release_fresh": t2,
                 "wall_time_s": time.perf_counter() - ts,
             }
@@ -293,7 +203,7 @@ def main(argv=None):
         "women's 1 kg discus rules)",
         "perturbation": "all 14 variables, uniform in Table 1's MC ranges (make_robust_evaluator has no mask)",
         "scale": {"pop": a.pop, "generations": a.generations, "n": a.n, "n_fresh": a.n_fresh, "seed": a.seed},
-        "algorithm": "NSGA-II (optimize.nsga2 ask/tell), 8 skill variables in Table 1's GA box",
+        "algorithm": "NSGA-II (search.NSGA2 ask/tell), 8 skill variables in Table 1's GA box",
         "release_rule": "the front member with the highest expected legal distance on n_select fresh "
         "perturbations, re-evaluated on n_fresh new ones",
         "knee_rule": "objectives.sweet_spot_index (nearest the ideal point on the normalized front), for comparison",
@@ -347,7 +257,7 @@ def _print(rows, summary):
             f"{fr['foul_fraction']:6.1%}{SOURCE_NOTE[r['release_source']]}"
         )
     print(
-        "  discus_jax.sensitivity: gradient [m/deg] and metres lost for a -5 / +5 deg error alone (simulated);"
+        "  discus_jax.sensitivities: gradient [m/deg] and metres lost for a -5 / +5 deg error alone (simulated);"
         " share of the variance (first order)"
     )
     print("  speed " + "".join(f"{nm:>26}" for nm in ANGLES) + "   SD 1st/sampled")
@@ -430,7 +340,7 @@ def _plot(path, rows, scale):
         )
     ax.set_xticks(xs + width * (len(rows) - 1) / 2, ANGLES)
     ax.set_ylabel("metres lost, worse of -5 / +5 deg")
-    ax.set_title("cost of a 5 deg release error (discus_jax.sensitivity)")
+    ax.set_title("cost of a 5 deg release error (discus_jax.sensitivities)")
     ax.legend(fontsize=8)
     for a_ in axes:
         a_.grid(alpha=0.3)

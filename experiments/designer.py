@@ -7,7 +7,8 @@ roll 36.29 deg, P 0.024, Q 0.018, R 6.22 rev/s), with the thrower's Monte Carlo 
 Table 1's GA box for the seed's two objectives (F1 = -distance, eq 17; F2, eq 18; g1 > 0, eq 19)
 by NSGA-II with ``robustness.make_robust_evaluator`` at the seed's conditions (26 m/s); the
 evaluator perturbs all 14 variables, so the equipment's manufacturing tolerance is in F2 too.
-Library calls: ``coach.make_problem`` (one helper shared with ``coach.py``).
+Library calls: ``common.SubsetProblem`` (shared with ``coach.py``); the fresh figures by
+``discus_jax.robustness.evaluate``.
 
 Reported:
 
@@ -35,15 +36,19 @@ from __future__ import annotations
 import argparse
 import csv
 import json
-import sys
 import time
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-import jax  # noqa: E402
-import numpy as np  # noqa: E402
-from coach import fresh, make_problem, nominal  # noqa: E402  (sets up the CPU devices first)
+from discus_jax.sharding import use_cpu_devices
 
+use_cpu_devices()  # one XLA CPU device per core, before JAX starts
+
+import jax  # noqa: E402
+import jax.numpy as jnp  # noqa: E402
+import numpy as np  # noqa: E402
+from common import SubsetProblem, fresh_stats  # noqa: E402
+
+from discus_jax import pareto  # noqa: E402
 from discus_jax.variables import GA_HIGH, GA_LOW, NAMES, SWEET_SPOT, VARIABLES  # noqa: E402
 
 EQUIP = NAMES[8:]
@@ -51,22 +56,7 @@ SKILL_VALUES = SWEET_SPOT[:8].astype(float)
 SEED = {"distance_m": 78.82, "f2_table2_m": 0.72, "f2_text_m": 0.48, "equipment": dict(zip(EQUIP, SWEET_SPOT[8:]))}
 
 
-def front_mask(F, cv):
-    """Feasible non-dominated rows of ``F[N, 2]`` (both minimized), ``cv[N]`` (0 = feasible)."""
-    F = np.asarray(F, float)
-    feas = np.asarray(cv) <= 0
-    dom = np.all(F[:, None, :] <= F[None, :, :], axis=-1) & np.any(F[:, None, :] < F[None, :, :], axis=-1)
-    dom &= feas[:, None]
-    return feas & ~dom.any(axis=0)
-
-
-def embed(E):
-    """Equipment ``[B, 6]`` + Table 2's skill -> designs ``[B, 14]`` (Table 1 units)."""
-    E = np.asarray(E, float)
-    return np.concatenate([np.tile(SKILL_VALUES, (len(E), 1)), E], axis=1)
-
-
-def sweep(evaluate, pop, points: int, key):
+def sweep(prob: SubsetProblem, points: int):
     """One-at-a-time: each equipment variable over its GA range, the rest at Table 2's values."""
     rows = []
     for j, nm in enumerate(EQUIP):
@@ -74,7 +64,7 @@ def sweep(evaluate, pop, points: int, key):
         vals = np.linspace(GA_LOW[i], GA_HIGH[i], points)
         X = np.tile(SWEET_SPOT.astype(float), (points, 1))
         X[:, i] = vals
-        d, _, ins = nominal(evaluate, X, pop, jax.random.fold_in(key, j))
+        d, _, ins = prob.nominal(X)
         rows += [
             {"variable": nm, "value": float(v), "distance_m": float(dd), "in_sector": bool(s)}
             for v, dd, s in zip(vals, d, ins)
@@ -99,13 +89,13 @@ def main(argv=None):
     if a.pop < 4 or a.pop % 2 or a.generations < 1 or a.n < 2 or a.n_fresh < 2 or a.sweep_points < 2:
         p.error("--pop even >= 4, --generations >= 1, --n >= 2, --n-fresh >= 2, --sweep-points >= 2 needed")
     t0 = time.perf_counter()
-    k_opt, k_fresh, k_sweep = jax.random.split(jax.random.key(a.seed), 3)
-    evaluate, optimize, sweet = make_problem(26.0, a.n, a.pop, GA_LOW[8:], GA_HIGH[8:])
-    E, F, cv = optimize(k_opt, a.generations, embed)
-    feas = front_mask(F, cv)
+    k_opt, k_fresh, _ = jax.random.split(jax.random.key(a.seed), 3)
+    prob = SubsetProblem(26.0, a.n, a.pop, np.arange(8, 14), SWEET_SPOT, GA_LOW[8:], GA_HIGH[8:])
+    E, F, cv = prob.optimize(k_opt, a.generations)
+    feas = np.asarray(pareto.pareto_mask(jnp.asarray(F), jnp.asarray(cv)))  # feasible, non-dominated
     if not feas.any():
         raise SystemExit("no feasible design on the final population")
-    k = sweet(F, cv)
+    k = prob.sweet(F, cv)
     Ef, Ff = E[feas], F[feas]
     lo, hi = GA_LOW[8:], GA_HIGH[8:]
     Z = (Ef - lo) / (hi - lo)
@@ -128,10 +118,10 @@ def main(argv=None):
         }
         for j, nm in enumerate(EQUIP)
     }
-    x_ours = embed(E[k : k + 1])[0]
-    fr_ours = fresh(evaluate, x_ours, a.n_fresh, a.pop, jax.random.fold_in(k_fresh, 0))
-    fr_t2 = fresh(evaluate, SWEET_SPOT.astype(float), a.n_fresh, a.pop, jax.random.fold_in(k_fresh, 1))
-    sw = sweep(evaluate, a.pop, a.sweep_points, k_sweep)
+    x_ours = prob.embed(E[k : k + 1])[0]
+    fr_ours = fresh_stats(x_ours, prob.simulator, jax.random.fold_in(k_fresh, 0), a.n_fresh)
+    fr_t2 = fresh_stats(SWEET_SPOT.astype(float), prob.simulator, jax.random.fold_in(k_fresh, 1), a.n_fresh)
+    sw = sweep(prob, a.sweep_points)
     sweep_range = {}
     for nm in EQUIP:
         d = np.array([r["distance_m"] for r in sw if r["variable"] == nm])

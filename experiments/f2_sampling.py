@@ -37,16 +37,16 @@ import platform
 import time
 from pathlib import Path
 
-from discus_jax.batch import use_cpu_devices
+from discus_jax.sharding import use_cpu_devices
 
 N_DEVICES = use_cpu_devices()  # one XLA CPU device per core, before JAX starts
 
 import jax  # noqa: E402
-import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
 
-from discus_jax.batch import make_batch_simulator  # noqa: E402
-from discus_jax.robustness import SAMPLERS, make_robust_evaluator  # noqa: E402
+from discus_jax.batch import BACKENDS, make_batch_simulator  # noqa: E402
+from discus_jax.robustness import make_robust_evaluator  # noqa: E402
+from discus_jax.samplers import SAMPLERS, sampler_from_name  # noqa: E402
 from discus_jax.variables import GA_HIGH, GA_LOW, MC_HALF_WIDTH, NAMES, SWEET_SPOT, as_dict  # noqa: E402
 
 SEED_PAPER = {"candidate_distance_m": 78.0, "sd_n50_m": 0.29, "sd_n10000_m": 0.025, "sampler": "mc"}
@@ -63,7 +63,7 @@ def find_candidate(
     ``target``, the one nearest the Table 2 design (rms offset in MC half-widths) is
     returned: ``(x, distance, log)``.
     """
-    sim = make_batch_simulator(dtype=jnp.float32)
+    sim = make_batch_simulator()  # float32
     rng = np.random.default_rng(seed)
     x = SWEET_SPOT.astype(float).copy()
     fl = sim(x[None])
@@ -104,8 +104,8 @@ def find_candidate(
 
 
 def trials(x, n: int, sampler: str, n_trials: int, seed: int, backend: str = "auto"):
-    ev = make_robust_evaluator(n=n, sampler=sampler, crn=False, sobol_seed=seed, dtype=jnp.float32, backend=backend)
-    X = jnp.asarray(np.tile(x, (n_trials, 1)), jnp.float32)
+    ev = make_robust_evaluator(n=n, sampler=sampler_from_name(sampler, seed), backend=BACKENDS[backend]())  # float32
+    X = np.tile(x, (n_trials, 1)).astype(np.float32)
     key = jax.random.fold_in(jax.random.key(seed), n)
     t0 = time.perf_counter()
     r = jax.block_until_ready(ev(X, key))  # includes compilation
@@ -117,7 +117,7 @@ def trials(x, n: int, sampler: str, n_trials: int, seed: int, backend: str = "au
         "f2_trials_m": [round(float(v), 6) for v in f2],
         "mean_f2_m": float(f2.mean()),
         "sd_f2_m": float(f2.std(ddof=1)),
-        # the delta-method standard error of one estimate (discus_jax.objectives), to compare with sd_f2_m
+        # the delta-method standard error of one estimate (discus_jax.robustness.DeltaMethod), to compare with sd_f2_m
         "mean_f2_se_m": float(np.mean(np.asarray(r.f2_se, dtype=float))),
         "min_f2_m": float(f2.min()),
         "max_f2_m": float(f2.max()),
@@ -251,7 +251,9 @@ def main(argv=None):
         help="further n for the samples-to-match count (with --n)",
     )
     p.add_argument("--match-n", type=int, default=10_000, help="plain MC's n to match (default 10,000)")
-    p.add_argument("--backend", default="auto", help="xla, native or auto (default: the native kernel)")
+    p.add_argument(
+        "--backend", default="auto", choices=BACKENDS, help="batch backend (default auto: the native kernel)"
+    )
     p.add_argument("--quick", action="store_true", help="n 16 and 64 only, 4 trials, a short climb (smoke run)")
     a = p.parse_args(argv)
     if a.quick:

@@ -10,16 +10,18 @@ geometries: the sweet spot stalls at 34°, the other two below 29° (seed sectio
 Here the curves are the model table of `aero_data/` (a model anchored to those numbers, not the
 seed's CFD, see `aero_data/README.md`) through the package's coefficient interpolation
 (`aero.default_model`, `aero.prepare`, `aero.coefficients`, all called in
-:func:`coefficient_curves`). The stall angle is the AoA of the maximum CL of the rising branch,
-found on a fine AoA grid (a) with the flown `smooth` interpolant (piecewise linear, so the
-maximum is a table node, 5° apart) and (b) with the `spline` interpolant (C2 through the same
-nodes, so the maximum can fall between nodes). `--hysteresis` adds the falling-AoA branch
+:func:`coefficient_curves`), by default the package's interpolant (`aero.DEFAULT_INTERPOLANT`:
+an RBF blend across geometries, piecewise linear in AoA; `--method` names another of
+`aero.INTERPOLANTS`). The stall angle is the AoA of the maximum CL of the rising branch, found on
+a fine AoA grid (a) with that interpolant (piecewise linear in AoA, so the maximum is a table
+node, 5° apart) and (b) with the `spline` interpolant (the default blend, C2 in AoA through the
+same nodes, so the maximum can fall between nodes). `--hysteresis` adds the falling-AoA branch
 (`aero_data/seo2014_model_falling.csv`), which the flight model uses while the flow is separated
 (from the stall until AoA falls below 25°).
 
 Usage::
 
-    python experiments/fig4_fig9_coefficients.py [--hysteresis] [--quick] [--out DIR]
+    python experiments/fig4_fig9_coefficients.py [--method NAME] [--hysteresis] [--quick] [--out DIR]
 
 writes ``fig4_coefficients.png``, ``fig9_cl_geometries.png``, ``coefficients.csv`` (every 0.5°) and
 ``summary.json`` into ``experiments/results/fig4_fig9_coefficients/`` (or DIR).
@@ -41,11 +43,12 @@ from discus_jax import aero
 from discus_jax.variables import design, to_si
 
 
-def coefficient_curves(geometry_mm, aoa_deg, *, method: str = "smooth", hysteresis: bool = False):
+def coefficient_curves(geometry_mm, aoa_deg, *, method=None, hysteresis: bool = False):
     """CD, CL, CM of one discus geometry on an AoA grid, through the package's public aero API.
 
     **Arguments:** `geometry_mm`: (D_FCA, R_MR, THK, w) [mm]; `aoa_deg`: `float[A]`;
-    `method`: interpolant; `hysteresis`: also the falling (separated-flow) branch.
+    `method`: interpolant (a name of `aero.INTERPOLANTS`; None: the package's default);
+    `hysteresis`: also the falling (separated-flow) branch.
 
     **Returns:** `(rising float[A, 3], falling float[A, 3] | None)`, columns (CD, CL, CM).
     """
@@ -83,6 +86,12 @@ def main(argv=None):
     here = Path(__file__).resolve().parent
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--out", type=Path, default=here / "results" / "fig4_fig9_coefficients")
+    p.add_argument(
+        "--method",
+        default=aero.interpolant_name(aero.DEFAULT_INTERPOLANT),
+        choices=aero.METHODS,
+        help="interpolant of the curves (default: the package's, aero.DEFAULT_INTERPOLANT)",
+    )
     p.add_argument("--hysteresis", action="store_true", help="draw the falling-AoA branch too")
     p.add_argument("--quick", action="store_true", help="coarse AoA grid (1 deg) for a smoke run")
     a = p.parse_args(argv)
@@ -92,9 +101,9 @@ def main(argv=None):
     curves, spline_cl, nodes = {}, {}, {}
     node_aoa = np.arange(0.0, 90.1, 5.0)
     for name, geo in GEOMETRIES.items():
-        curves[name] = coefficient_curves(geo, aoa, hysteresis=a.hysteresis)
+        curves[name] = coefficient_curves(geo, aoa, method=a.method, hysteresis=a.hysteresis)
         spline_cl[name] = coefficient_curves(geo, aoa, method="spline")[0][:, 1]
-        nodes[name] = coefficient_curves(geo, node_aoa)[0]
+        nodes[name] = coefficient_curves(geo, node_aoa, method=a.method)[0]
 
     # --- numbers
     i25 = int(np.argmin(np.abs(aoa - 25.0)))
@@ -104,9 +113,9 @@ def main(argv=None):
     for name in GEOMETRIES:
         rise = curves[name][0]
         stall[name] = {
-            "smooth_node_deg": stall_angle(aoa, rise[:, 1]),
+            "node_deg": stall_angle(aoa, rise[:, 1]),
             "spline_deg": stall_angle(aoa, spline_cl[name]),
-            "cl_max_smooth": float(rise[:, 1].max()),
+            "cl_max": float(rise[:, 1].max()),
         }
     hyst = None
     if a.hysteresis:
@@ -140,14 +149,17 @@ def main(argv=None):
         "ours": {"anchor_reference_25deg": anchors, "stall": stall, "hysteresis": hyst},
         "geometries_mm": GEOMETRIES,
         "table": "aero_data/seo2014_model.csv (a model anchored to the seed, not its CFD)",
+        "method": a.method,
         "aoa_step_deg": step,
-        "stall_definition": "AoA of max CL of the rising branch: smooth (flown, piecewise linear: a 5-deg table "
-        "node) and spline (C2 through the same nodes)",
+        "stall_definition": f"AoA of max CL of the rising branch: node_deg with the {a.method} interpolant "
+        "(piecewise linear in AoA: a 5-deg table node) and spline_deg with the spline one (C2 through the same nodes)",
         "wall_time_s": time.perf_counter() - t0,
     }
     (a.out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
-    _plot_fig4(a.out / "fig4_coefficients.png", aoa, curves["reference"], nodes["reference"], node_aoa, anchors)
-    _plot_fig9(a.out / "fig9_cl_geometries.png", aoa, curves, spline_cl, stall)
+    _plot_fig4(
+        a.out / "fig4_coefficients.png", aoa, curves["reference"], nodes["reference"], node_aoa, anchors, a.method
+    )
+    _plot_fig9(a.out / "fig9_cl_geometries.png", aoa, curves, spline_cl, stall, a.method)
 
     # --- report
     print("Fig. 4, reference discus (50, 6.15, 37, 181.5 mm) at AoA 25 deg:   ours   seed (fine / coarse mesh)")
@@ -155,13 +167,13 @@ def main(argv=None):
         print(
             f"  {k.upper()}  {anchors[k]:6.3f}   {SEED['anchor_fine_mesh'][k]:.2f} / {SEED['anchor_coarse_mesh'][k]:.2f}"
         )
-    print("Fig. 9, stall angle (max CL) [deg]:          smooth node  spline   CL_max   seed")
+    print(f"Fig. 9, stall angle (max CL) [deg]:  {a.method + ' node':>19}  spline   CL_max   seed")
     for name in ("minimum", "maximum", "sweet_spot", "reference"):
         s = stall[name]
         seed = SEED["stall_deg"].get(name, "29-30 (PIV13)")
         print(
-            f"  {name:<11} {GEOMETRIES[name]}  {s['smooth_node_deg']:6.1f}  {s['spline_deg']:7.2f}"
-            f"  {s['cl_max_smooth']:6.3f}   {seed}"
+            f"  {name:<11} {GEOMETRIES[name]}  {s['node_deg']:6.1f}  {s['spline_deg']:7.2f}"
+            f"  {s['cl_max']:6.3f}   {seed}"
         )
     if hyst:
         print(
@@ -173,7 +185,7 @@ def main(argv=None):
     return summary
 
 
-def _plot_fig4(path, aoa, ref_curves, nodes, node_aoa, anchors):
+def _plot_fig4(path, aoa, ref_curves, nodes, node_aoa, anchors, method):
     import matplotlib
 
     matplotlib.use("Agg")
@@ -184,7 +196,7 @@ def _plot_fig4(path, aoa, ref_curves, nodes, node_aoa, anchors):
     labels = ("$C_D$", "$C_L$", "$C_M$")
     keys = ("cd", "cl", "cm")
     for j, ax in enumerate(axes):
-        ax.plot(aoa, rising[:, j], "C0-", lw=1.6, label="rising AoA (default, CFD-like)")
+        ax.plot(aoa, rising[:, j], "C0-", lw=1.6, label=f"rising AoA (CFD-like), {method}")
         ax.plot(node_aoa, nodes[:, j], "C0o", ms=3.5, mfc="white", label="table nodes")
         if falling is not None:
             ax.plot(aoa, falling[:, j], "C3--", lw=1.4, label="falling AoA (hysteresis)")
@@ -203,7 +215,7 @@ def _plot_fig4(path, aoa, ref_curves, nodes, node_aoa, anchors):
     plt.close(fig)
 
 
-def _plot_fig9(path, aoa, curves, spline_cl, stall):
+def _plot_fig9(path, aoa, curves, spline_cl, stall, method):
     import matplotlib
 
     matplotlib.use("Agg")
@@ -214,7 +226,7 @@ def _plot_fig9(path, aoa, curves, spline_cl, stall):
     for name, (c, m) in styles.items():
         geo = GEOMETRIES[name]
         cl = curves[name][0][:, 1]
-        lab = f"{name} {geo}: stall {stall[name]['smooth_node_deg']:.0f}° node, {stall[name]['spline_deg']:.1f}° spline"
+        lab = f"{name} {geo}: stall {stall[name]['node_deg']:.0f}° node, {stall[name]['spline_deg']:.1f}° spline"
         ax.plot(aoa, cl, color=c, lw=1.6, label=lab)
         ax.plot(aoa, spline_cl[name], color=c, lw=0.8, ls=":")
         k = int(np.argmax(spline_cl[name]))
@@ -228,7 +240,7 @@ def _plot_fig9(path, aoa, curves, spline_cl, stall):
     ax.set_xlabel("AoA [deg]")
     ax.set_ylabel("$C_L$ (rising AoA)")
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=8, loc="upper right", title="solid: smooth (flown), dotted: spline", title_fontsize=8)
+    ax.legend(fontsize=8, loc="upper right", title=f"solid: {method}, dotted: spline", title_fontsize=8)
     ax.set_title("Fig. 9: lift of the minimum, maximum and sweet-spot geometries (model table)")
     fig.tight_layout()
     fig.savefig(path, dpi=120)

@@ -17,9 +17,10 @@ variables (the seed draws a circle; its samples are uniform per variable, i.e. a
 of n samples are drawn: perturbing the two mapped variables only (black dots: they lie on the
 map) and all 14 variables, as the optimizer does (open circles: their projection; the other 12
 variables also move, so their distances are not the map's). F2 of each set, and of a fresh
-n = 10,000 set for all 14 (the converged value), via `robustness.robustness_stats` (eq 18; a
-perturbed throw that does not land counts as 0 m). The grid's best in-sector point is marked too:
-the Table 2 design is not a local optimum of this model over these two variables.
+n = 10,000 set for all 14 (the converged value), via the library's evaluation path
+(`robustness.fly` / `robustness.evaluate`, eq 18; a perturbed throw that does not land counts as
+0 m). The grid's best in-sector point is marked too: the Table 2 design is not a local optimum of
+this model over these two variables.
 
 Usage::
 
@@ -33,43 +34,47 @@ from __future__ import annotations
 
 import argparse
 import csv
+import dataclasses
 import json
 import time
 from pathlib import Path
+from typing import ClassVar
 
-from discus_jax.batch import use_cpu_devices
+from discus_jax.sharding import use_cpu_devices
 
 N_DEVICES = use_cpu_devices()  # one XLA CPU device per core, before JAX starts
 
 import jax  # noqa: E402
 import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
+from common import statistics  # noqa: E402
 
 from discus_jax.batch import make_batch_simulator  # noqa: E402
-from discus_jax.robustness import perturbations, robustness_stats  # noqa: E402
+from discus_jax.robustness import evaluate, fly  # noqa: E402
+from discus_jax.samplers import MonteCarlo, perturbations, perturbed_designs  # noqa: E402
 from discus_jax.variables import GA_HIGH, GA_LOW, MC_HALF_WIDTH, NAMES, SWEET_SPOT, VARIABLES, index  # noqa: E402
 
 SEED = {"f1_m": -78.82, "f2_table2_m": 0.72, "f2_text_m": 0.48, "n": 50}
 
 
-def fly(sim, X):
-    """`(distance, landed, in_sector, g1)` as float64/bool numpy arrays for designs `X[B, 14]`."""
-    fl = sim(np.asarray(X, np.float32))
-    return (
-        np.asarray(fl.distance, float),
-        np.asarray(fl.landed, bool),
-        np.asarray(fl.in_sector, bool),
-        np.asarray(fl.g1, float),
-    )
+@dataclasses.dataclass(frozen=True)
+class OnlyVariables:
+    """A perturbation sampler that moves only the variables of ``mask``: the seed's uniform draws
+    (:class:`~discus_jax.samplers.MonteCarlo`) there, δ = 0 (u = 1/2) for the others."""
+
+    mask: tuple[bool, ...]
+    name: ClassVar[str] = "mc-masked"
+
+    def unit(self, key, m: int, n: int, dtype):
+        u = MonteCarlo().unit(key, m, n, dtype)
+        return jnp.where(jnp.asarray(self.mask), u, jnp.asarray(0.5, dtype))
 
 
-def f2_of(nominal, perturbed):
-    """Eq (18) from the flights `(distance, landed, in_sector, g1)` of a nominal design (`[1]`) and
-    its n perturbations (`[n]`): `(f2, nominal distance)`."""
-    d0, l0, _, g0 = (jnp.asarray(v) for v in nominal)
-    d, lnd, ins, _ = (jnp.asarray(v)[None] for v in perturbed)
-    rob = robustness_stats(d0, l0, g0, d, lnd, ins)
-    return float(rob.f2[0]), float(d0[0])
+def perturbed(x0, key, n: int, sampler, dtype) -> np.ndarray:
+    """The n perturbed designs ``float[n, 14]`` that :func:`discus_jax.robustness.fly` flies for
+    ``x0`` with this key, sampler and precision (for the map's points)."""
+    delta = np.asarray(perturbations(key, 1, n, sampler, dtype=dtype), float)
+    return perturbed_designs(x0[None], delta, np)[0, 1:]
 
 
 def main(argv=None):
@@ -91,7 +96,7 @@ def main(argv=None):
     if a.grid < 3 or a.n < 2 or a.n_converged < 2 or not a.span > 0:
         p.error("--grid >= 3, --n >= 2, --n-converged >= 2 and --span > 0 needed")
     t0 = time.perf_counter()
-    sim = make_batch_simulator(dtype=jnp.float32)
+    sim = make_batch_simulator()  # float32, the optimizer's precision
     x0 = SWEET_SPOT.astype(float)
     ia, ib = index(a.vars[0]), index(a.vars[1])
     half = MC_HALF_WIDTH.astype(float)
@@ -106,38 +111,31 @@ def main(argv=None):
     Xg[:, ib] = B.ravel()
     key = jax.random.key(a.seed)
     k2, k14, kc, kb = jax.random.split(key, 4)
-    mask2 = np.zeros(len(NAMES))
-    mask2[[ia, ib]] = 1.0
-    d2 = np.asarray(perturbations(k2, 1, a.n, "mc"), float)[0] * half * mask2
-    d14 = np.asarray(perturbations(k14, 1, a.n, "mc"), float)[0] * half
-    dc = np.asarray(perturbations(kc, 1, a.n_converged, "mc"), float)[0] * half
-    db = np.asarray(perturbations(kb, 1, a.n_converged, "mc"), float)[0] * half
 
-    # one batched call: grid, then Table 2's design with its three perturbation sets
-    parts = [Xg, x0[None], x0 + d2, x0 + d14, x0 + dc]
-    flights = fly(sim, np.concatenate(parts))
-    cuts = np.cumsum([len(q) for q in parts])[:-1]
-    grid_fl, nom_fl, fl2, fl14, flc = zip(*(np.split(v, cuts) for v in flights))
-    grid_fl = [v.copy() for v in grid_fl]
-    dist, landed, ins, _ = grid_fl
+    # the map: one batched call over the grid
+    fl = sim(Xg)
+    dist, landed, ins = (np.asarray(v) for v in (fl.distance, fl.landed, fl.in_sector))
+    dist = dist.astype(float)
     D = dist.reshape(A.shape)
     S = ins.reshape(A.shape)
     ok = np.where(ins, dist, -np.inf)
     k = int(np.argmax(ok))
     best = {"x": [float(Xg[k, ia]), float(Xg[k, ib])], "distance_m": float(dist[k])}
-    f2_2, nominal = f2_of(nom_fl, fl2)
-    f2_14, _ = f2_of(nom_fl, fl14)
-    f2_conv, _ = f2_of(nom_fl, flc)
-    dist2, ins2 = fl2[0], fl2[2]
-    dist14, ins14 = fl14[0], fl14[2]
-    insc = flc[2]
-    # the grid's best point with fresh samples: a second call, padded to the first one's shape
-    # (no second compilation)
+    # Table 2's design and its three perturbation sets (discus_jax.robustness: fly / evaluate)
+    only2 = OnlyVariables(tuple(bool(i in (ia, ib)) for i in range(len(NAMES))))
+    t2 = fly(x0[None], sim, k2, a.n, sampler=only2)
+    t14 = fly(x0[None], sim, k14, a.n)
+    rob2, rob14 = statistics(t2), statistics(t14)
+    robc = evaluate(x0[None], sim, kc, a.n_converged)
+    f2_2, f2_14, f2_conv = float(rob2.f2[0]), float(rob14.f2[0]), float(robc.f2[0])
+    nominal = float(rob14.distance[0])
+    P2, P14 = perturbed(x0, k2, a.n, only2, sim.dtype), perturbed(x0, k14, a.n, MonteCarlo(), sim.dtype)
+    dist2, ins2 = t2.distance[0, 1:], t2.landed[0, 1:] & (t2.g1[0, 1:] > 0)
+    dist14, ins14 = t14.distance[0, 1:], t14.landed[0, 1:] & (t14.g1[0, 1:] > 0)
+    # the grid's best point on fresh samples
     xb = x0.copy()
     xb[ia], xb[ib] = best["x"]
-    Xb = np.concatenate([xb[None], xb + db])
-    flb = fly(sim, np.concatenate([Xb, np.tile(x0, (cuts[-1] + len(dc) - len(Xb), 1))]))
-    f2_best, _ = f2_of([v[:1] for v in flb], [v[1 : len(Xb)] for v in flb])
+    f2_best = float(evaluate(xb[None], sim, kb, a.n_converged).f2[0])
 
     a.out.mkdir(parents=True, exist_ok=True)
     with open(a.out / "grid.csv", "w", newline="") as f:
@@ -148,8 +146,8 @@ def main(argv=None):
     with open(a.out / "mc_points.csv", "w", newline="") as f:
         wr = csv.writer(f)
         wr.writerow(["set", *NAMES, "distance_m", "in_sector"])
-        for name, dl, dd, ss in (("two_vars", d2, dist2, ins2), ("all_14", d14, dist14, ins14)):
-            for row, di, si in zip(x0 + dl, dd, ss):
+        for name, P, dd, ss in (("two_vars", P2, dist2, ins2), ("all_14", P14, dist14, ins14)):
+            for row, di, si in zip(P, dd, ss):
                 wr.writerow([name, *(f"{v:.6g}" for v in row), f"{di:.4f}", int(si)])
     summary = {
         "seed": SEED,
@@ -166,7 +164,7 @@ def main(argv=None):
             "n": a.n,
             "f2_all14_converged_m": f2_conv,
             "n_converged": a.n_converged,
-            "foul_fraction_converged": float(1 - insc.mean()),
+            "foul_fraction_converged": float(robc.foul_fraction[0]),
             "grid_best_in_sector": best,
             "grid_best_f2_all14_converged_m": f2_best,
             "grid_in_sector_fraction": float(ins.mean()),
@@ -175,7 +173,7 @@ def main(argv=None):
         "wall_time_s": time.perf_counter() - t0,
     }
     (a.out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
-    _plot(a.out / "fig6_contour.png", a, A, B, D, S, x0, ia, ib, half, x0 + d2, x0 + d14, best, summary["ours"])
+    _plot(a.out / "fig6_contour.png", a, A, B, D, S, x0, ia, ib, half, P2, P14, best, summary["ours"])
 
     u = summary["units"]
     o = summary["ours"]

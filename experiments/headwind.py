@@ -6,15 +6,16 @@ reports that a moderate head wind lengthens a discus throw: a thrower who adapts
 gains from the larger air-relative speed (lift grows with its square). ``wind.py`` re-tunes
 two variables (gamma, pitch) of Table 2's design; here all 14 are re-optimized.
 
-For each seed, two runs of :func:`discus_jax.optimize.runner.run_optimization` (NSGA-II,
+For each seed, two runs of :func:`discus_jax.optimization.run_optimization` (NSGA-II,
 survivors resampled, the final front re-evaluated with ``--final-samples`` fresh
 perturbations, the default backend ``auto``: the native CPU kernel) differ only in
 ``Conditions(wind=...)``: ``(0, 0, 0)`` and ``(-u, 0, 0)`` m/s (a head wind blows against the
 throw, towards -X_E; ``--wind`` in ``discus_jax/cli/flags.py``). Each run's sweet spot (the
 library's rule on the fresh front) is then flown in *both* winds at ``--fresh-n`` new
-perturbations (keys independent of both searches; :mod:`front_compare`): distance, F2 (eq 18),
-expected legal distance (a foul scores 0 m), the foul fraction, with standard errors, the
-release AoA and the max |AoA| over the flight against the geometry's stall angle.
+perturbations (keys independent of both searches; :func:`discus_jax.robustness.evaluate`):
+distance, F2 (eq 18), expected legal distance (a foul scores 0 m), the foul fraction, with
+standard errors, the release AoA and the max |AoA| over the flight against the geometry's stall
+angle (:mod:`common`).
 
 "A head wind helps" is read as: the head-wind sweet spot in the head wind has a longer
 expected legal distance than the still-air sweet spot in still air (also given: nominal
@@ -36,36 +37,35 @@ import argparse
 import csv
 import json
 import os
-import shutil
 import time
 from pathlib import Path
 
-from discus_jax.batch import use_cpu_devices
+from discus_jax.sharding import use_cpu_devices
 
 N_DEVICES = use_cpu_devices()  # one XLA CPU device per core, before JAX starts
 
 import jax  # noqa: E402
 import numpy as np  # noqa: E402
-from front_compare import (  # noqa: E402
-    FreshEvaluator,
+from common import (  # noqa: E402
+    fresh_stats,
     hypervolume,
     max_aoa,
     plot_fronts,
-    read_front,
-    run_config,
+    run_or_reuse,
     stall_angles,
+    sweet_row,
     sweet_spot_markdown,
 )
 
 from discus_jax.aero import default_model  # noqa: E402
-from discus_jax.optimize.runner import FINAL_BATCH, OptimizeConfig, Optimizer  # noqa: E402
+from discus_jax.batch import BACKENDS, make_batch_simulator  # noqa: E402
+from discus_jax.defaults import FINAL_SAMPLES, FRESH_SAMPLES  # noqa: E402
+from discus_jax.optimization import OptimizeConfig  # noqa: E402
+from discus_jax.optimization.outputs import read_pareto  # noqa: E402
+from discus_jax.optimization.runner import FINAL_BATCH  # noqa: E402
 from discus_jax.variables import NAMES, Conditions, as_dict  # noqa: E402
 
 FRESH_TAG = 0x4EAD_3A1D  # the sweet spots' fresh perturbations: a key no search uses
-
-
-def sweet_row(front, sweet) -> int:
-    return int(np.argmin(np.abs(front["distance_m"] - sweet["distance_m"])))
 
 
 def main(argv=None):
@@ -76,11 +76,11 @@ def main(argv=None):
     p.add_argument("--pop", type=int, default=200)
     p.add_argument("--generations", type=int, default=150)
     p.add_argument("--mc-samples", type=int, default=30, help="n of eq 18 during the search")
-    p.add_argument("--final-samples", type=int, default=1000, help="fresh n for each final front")
-    p.add_argument("--fresh-n", type=int, default=2000, help="fresh n for the sweet spots in both winds")
+    p.add_argument("--final-samples", type=int, default=FINAL_SAMPLES, help="fresh n for each final front")
+    p.add_argument("--fresh-n", type=int, default=FRESH_SAMPLES, help="fresh n for the sweet spots in both winds")
     p.add_argument("--seeds", type=int, nargs="+", default=[0])
     p.add_argument("--front-n", type=int, default=500, help="fresh n for every front member's expected legal distance")
-    p.add_argument("--backend", default="auto")
+    p.add_argument("--backend", default="auto", choices=BACKENDS, help="batch backend (default auto)")
     p.add_argument("--reuse", action="store_true", help="reuse finished run folders of the same configuration")
     p.add_argument("--quick", action="store_true", help="pop 16, 3 generations, n 4, 4 / 16 fresh (smoke run)")
     a = p.parse_args(argv)
@@ -106,51 +106,34 @@ def main(argv=None):
                 backend=a.backend,
             )
             d = a.out / f"{label}_seed{seed}"
-            if a.reuse and (d / "sweet_spot.json").exists():
-                stored = json.loads((d / "run.json").read_text())
-                if OptimizeConfig.from_json(stored["config"]) != cfg:
-                    p.error(f"--reuse: {d} was run with another configuration")
-                t = float(stored["wall_time_s"])
-                info = {
-                    "wall_time_s": t,
-                    "search_wall_time_s": t,
-                    "sweet": json.loads((d / "sweet_spot.json").read_text()),
-                }
-                print(f"{label}, seed {seed}: reusing {d}")
-            else:
-                if d.exists():
-                    shutil.rmtree(d)
+            if not (a.reuse and (d / "sweet_spot.json").exists()):
                 print(
                     f"{label} (wind {wind} m/s), seed {seed}: pop {a.pop}, {a.generations} generations, n {a.mc_samples}"
                 )
-                opt = None
-                if cfg.final_samples == cfg.mc_samples and cfg.pop == FINAL_BATCH:  # one compiled evaluator
-                    ev = Optimizer(cfg).evaluate
-                    opt = Optimizer(cfg, evaluate=ev, final_evaluate=ev)
-                info = run_config(cfg, d, f"{label} s{seed}", optimizer=opt)
-                (d / "checkpoint.npz").unlink(missing_ok=True)  # the run is finished; pareto.csv holds the front
-            front = read_front(d)
+            try:
+                info = run_or_reuse(cfg, d, f"{label} s{seed}", a.reuse)
+            except ValueError as e:
+                p.error(str(e))
+            front = read_pareto(d)
             k = sweet_row(front, info["sweet"])
             runs[(label, seed)] = {"cfg": cfg, "dir": d, "front": front, "sweet_row": k, **info}
             print(f"  {info['wall_time_s']:.1f} s; front {len(front['distance_m'])} members")
 
     # the sweet spots flown in both winds, fresh perturbations (one key per (design, wind))
-    evaluators = {w: FreshEvaluator(Conditions(wind=winds[w]), default_model(), a.fresh_n, a.backend) for w in winds}
+    backend = BACKENDS[a.backend]()
+    sims = {w: make_batch_simulator(Conditions(wind=winds[w]), default_model(), backend=backend) for w in winds}
     cross = {}
     for (label, seed), r in runs.items():
         x = r["front"]["X"][r["sweet_row"]]
         for j, w in enumerate(winds):
             key = jax.random.fold_in(jax.random.fold_in(jax.random.key(FRESH_TAG), seed), j)
-            cross[(label, seed, w)] = evaluators[w](x, key)
+            cross[(label, seed, w)] = fresh_stats(x, sims[w], key, a.fresh_n)
 
     # every front member's expected legal distance in its own wind (the sweet-spot rule ignores fouls)
-    front_ev = evaluators
-    if a.front_n != a.fresh_n:
-        front_ev = {w: FreshEvaluator(Conditions(wind=winds[w]), default_model(), a.front_n, a.backend) for w in winds}
     best_legal = {}
     for i, ((label, seed), r) in enumerate(runs.items()):
         key = jax.random.fold_in(jax.random.key(FRESH_TAG + 1), i)
-        st = [front_ev[label](x, jax.random.fold_in(key, j)) for j, x in enumerate(r["front"]["X"])]
+        st = [fresh_stats(x, sims[label], jax.random.fold_in(key, j), a.front_n) for j, x in enumerate(r["front"]["X"])]
         r["front"]["expected_legal_m"] = np.array([q["expected_legal_m"] for q in st])
         j = int(np.argmax(r["front"]["expected_legal_m"]))
         best_legal[(label, seed)] = {"member": j, "design": as_dict(r["front"]["X"][j]), **st[j]}
@@ -160,7 +143,7 @@ def main(argv=None):
     for (label, seed), r in runs.items():
         x = r["front"]["X"][r["sweet_row"]][None]
         cond = Conditions(wind=winds[label])
-        fl = front_ev[label].sim(np.repeat(x, 1 + a.front_n, axis=0).astype(np.float32))
+        fl = sims[label](np.repeat(x, 1 + a.front_n, axis=0))  # the fresh evaluations' shape (one compilation)
         angles[(label, seed)] = {
             "release_aoa_deg": float(np.asarray(fl.release_aoa_deg)[0]),
             "max_abs_aoa_deg": float(max_aoa(x, cond, r["cfg"].aero_model())[0]),

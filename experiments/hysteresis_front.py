@@ -8,18 +8,19 @@ about 25°. ``AeroSpec(hysteresis=True)`` flies the shipped model's falling bran
 when |AoA| rises above the geometry's own stall angle and reattaches below 25°. A throw whose
 |AoA| never exceeds its stall angle flies exactly as without hysteresis.
 
-1. Two runs of :func:`~discus_jax.optimize.runner.run_optimization` (NSGA-II, survivors
+1. Two runs of :func:`~discus_jax.optimization.run_optimization` (NSGA-II, survivors
    resampled, final front re-evaluated with ``--final-samples`` fresh perturbations) that
    differ only in ``aero=AeroSpec(hysteresis=...)``, same seed and scale (the default scale is
    ``headwind.py``'s, so its still-air run folder can be reused as the run without hysteresis).
 2. Every member of both fronts (and of ``--extra-front DIR``, e.g. the larger still-air run of
    ``headwind.py``) is flown in both models: nominal distance; and without hysteresis the max
-   |AoA| over the flight (:func:`front_compare.max_aoa`) against its stall angle. "Stalls" means max |AoA| >
+   |AoA| over the flight (:func:`common.max_aoa`) against its stall angle. "Stalls" means max |AoA| >
    stall angle in the model without hysteresis (the flights are identical up to that
    instant); the distance change (with − without hysteresis) is what the falling branch
    costs that design.
 3. The sweet spots flown in both models at ``--fresh-n`` new perturbations (keys independent
-   of the searches): distance, F2 (eq 18), expected legal distance, fouls.
+   of the searches; :func:`discus_jax.robustness.evaluate`): distance, F2 (eq 18), expected
+   legal distance, fouls.
 
 Usage::
 
@@ -36,50 +37,48 @@ import argparse
 import csv
 import json
 import os
-import shutil
 import time
 from pathlib import Path
 
-from discus_jax.batch import use_cpu_devices
+from discus_jax.sharding import use_cpu_devices
 
 N_DEVICES = use_cpu_devices()  # one XLA CPU device per core, before JAX starts
 
 import jax  # noqa: E402
 import numpy as np  # noqa: E402
-from front_compare import (  # noqa: E402
-    FreshEvaluator,
+from common import (  # noqa: E402
+    fresh_stats,
     hypervolume,
     max_aoa,
     plot_fronts,
-    read_front,
-    run_config,
+    run_or_reuse,
     stall_angles,
+    sweet_row,
     sweet_spot_markdown,
 )
 
+from discus_jax.batch import BACKENDS, make_batch_simulator  # noqa: E402
+from discus_jax.defaults import FINAL_SAMPLES  # noqa: E402
 from discus_jax.native import unsupported_reason  # noqa: E402
-from discus_jax.optimize.config import AeroSpec  # noqa: E402
-from discus_jax.optimize.runner import FINAL_BATCH, OptimizeConfig, Optimizer  # noqa: E402
+from discus_jax.optimization import AeroSpec, OptimizeConfig  # noqa: E402
+from discus_jax.optimization.outputs import read_pareto  # noqa: E402
+from discus_jax.optimization.runner import FINAL_BATCH  # noqa: E402
 from discus_jax.variables import NAMES, Conditions, as_dict  # noqa: E402
 
 FRESH_TAG = 0x4757_E2E5  # the sweet spots' fresh perturbations: a key no search uses
 MODELS = ("off", "on")  # hysteresis off / on
 
 
-def sweet_row(front, sweet) -> int:
-    return int(np.argmin(np.abs(front["distance_m"] - sweet["distance_m"])))
-
-
-def fly_members(X, models, evaluators, pad_to: int):
+def fly_members(X, models, sims, size: int, pad_to: int):
     """Per member: nominal distance and in-sector flag in each model, max |AoA| without hysteresis
     (the flights are the same up to the first separation), stall angle.
 
-    The throws go through each model's :class:`front_compare.FreshEvaluator` simulator in batches of
-    its size (one compiled shape per model)."""
+    The throws go through each model's batch simulator in batches of ``size`` rows (the fresh
+    evaluations' 1 + n: one compiled shape per model)."""
     X = np.asarray(X, np.float32)
     out = {"stall_deg": stall_angles(X)}
     for m in models:
-        sim, size = evaluators[m].sim, 1 + evaluators[m].n
+        sim = sims[m]
         d, ins = [], []
         for i in range(0, len(X), size):
             b = X[i : i + size]
@@ -102,10 +101,10 @@ def main(argv=None):
     p.add_argument("--pop", type=int, default=200)
     p.add_argument("--generations", type=int, default=150)
     p.add_argument("--mc-samples", type=int, default=30, help="n of eq 18 during the search")
-    p.add_argument("--final-samples", type=int, default=1000, help="fresh n for each final front")
+    p.add_argument("--final-samples", type=int, default=FINAL_SAMPLES, help="fresh n for each final front")
     p.add_argument("--fresh-n", type=int, default=1000, help="fresh n for the sweet spots in both models")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--backend", default="auto")
+    p.add_argument("--backend", default="auto", choices=BACKENDS, help="batch backend (default auto)")
     p.add_argument(
         "--extra-front", type=Path, default=None, help="a finished run folder (no hysteresis) whose front is also flown"
     )
@@ -133,34 +132,24 @@ def main(argv=None):
             backend=a.backend,
         )
         d = a.out / f"{m}_seed{a.seed}"
-        if a.reuse and (d / "sweet_spot.json").exists():
-            stored = json.loads((d / "run.json").read_text())
-            if OptimizeConfig.from_json(stored["config"]) != cfg:
-                p.error(f"--reuse: {d} was run with another configuration")
-            t = float(stored["wall_time_s"])
-            info = {"wall_time_s": t, "search_wall_time_s": t, "sweet": json.loads((d / "sweet_spot.json").read_text())}
-            print(f"hysteresis {m}: reusing {d}")
-        else:
-            if d.exists():
-                shutil.rmtree(d)
+        if not (a.reuse and (d / "sweet_spot.json").exists()):
             print(f"hysteresis {m}: pop {a.pop}, {a.generations} generations, n {a.mc_samples}, seed {a.seed}")
-            opt = None
-            if cfg.final_samples == cfg.mc_samples and cfg.pop == FINAL_BATCH:  # one compiled evaluator for both
-                ev = Optimizer(cfg).evaluate
-                opt = Optimizer(cfg, evaluate=ev, final_evaluate=ev)
-            info = run_config(cfg, d, f"hysteresis {m}", optimizer=opt)
-            (d / "checkpoint.npz").unlink(missing_ok=True)
-        front = read_front(d)
+        try:
+            info = run_or_reuse(cfg, d, f"hysteresis {m}", a.reuse)
+        except ValueError as e:
+            p.error(str(e))
+        front = read_pareto(d)
         runs[m] = {"cfg": cfg, "front": front, "sweet_row": sweet_row(front, info["sweet"]), **info}
         print(f"  {info['wall_time_s']:.1f} s; front {len(front['distance_m'])} members")
 
     fronts = {f"{m}_seed{a.seed}": runs[m]["front"] for m in MODELS}
     if a.extra_front is not None:
-        fronts[a.extra_front.name] = read_front(a.extra_front)
-    evaluators = {m: FreshEvaluator(Conditions(), models[m], a.fresh_n, a.backend) for m in MODELS}
+        fronts[a.extra_front.name] = read_pareto(a.extra_front)
+    backend = BACKENDS[a.backend]()
+    sims = {m: make_batch_simulator(Conditions(), models[m], backend=backend) for m in MODELS}
     t0 = time.perf_counter()
     pad = max(len(f["X"]) for f in fronts.values())
-    members = {name: fly_members(f["X"], models, evaluators, pad) for name, f in fronts.items()}
+    members = {name: fly_members(f["X"], models, sims, 1 + a.fresh_n, pad) for name, f in fronts.items()}
     t_members = time.perf_counter() - t0
 
     t0 = time.perf_counter()
@@ -169,7 +158,7 @@ def main(argv=None):
         x = r["front"]["X"][r["sweet_row"]]
         for j, m in enumerate(MODELS):
             key = jax.random.fold_in(jax.random.fold_in(jax.random.key(FRESH_TAG), i), j)
-            cross[(MODELS[i], m)] = evaluators[m](x, key)
+            cross[(MODELS[i], m)] = fresh_stats(x, sims[m], key, a.fresh_n)
     t_cross = time.perf_counter() - t0
 
     summary: dict = {

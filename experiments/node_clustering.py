@@ -19,24 +19,20 @@ them (fraction >> p).
 from __future__ import annotations
 
 import argparse
-import csv
-import sys
 from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from discus_jax.aero import DEFAULT_TABLE, load_table, normalized_sizes
+from discus_jax.optimization.outputs import read_pareto
+from discus_jax.variables import index
 
-from discus_jax.aero import DEFAULT_TABLE, load_table, normalized_sizes  # noqa: E402
-
-SIZE_COLUMNS = ("d_fca_mm", "r_mr_mm", "thk_mm", "w_mm")
+SIZES = ("d_fca", "r_mr", "thk", "w")
 
 
 def front_sizes(run_dir: Path) -> np.ndarray:
     """``float[M, 4]`` sizes (mm) of the front members in ``run_dir/pareto.csv``."""
-    with open(Path(run_dir) / "pareto.csv", newline="") as f:
-        rows = list(csv.DictReader(f))
-    return np.array([[float(r[c]) for c in SIZE_COLUMNS] for r in rows])
+    return read_pareto(run_dir)["X"][:, [index(nm) for nm in SIZES]]
 
 
 def nearest_node(z: np.ndarray, nodes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

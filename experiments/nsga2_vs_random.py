@@ -15,14 +15,14 @@ of every search key), with standard errors (:mod:`discus_jax.objectives`), and
 their hypervolumes and dominance recomputed on the fresh values; the
 selection-vs-fresh gap of F2 (mean ratio, mean difference) is reported per front.
 
-Reported: hypervolumes (reference ``runner.HV_REF``: distance 0 m, F2 5 m), the
+Reported: hypervolumes (reference ``discus_jax.objectives.HV_REF``: distance 0 m, F2 5 m), the
 fraction of random-front points dominated by the NSGA-II front (and the converse),
 best distances and lowest F2. Writes ``experiments/results/nsga2_vs_random.json``
 and ``nsga2_vs_random.png``.
 
 Usage::
 
-    .venv/bin/python experiments/nsga2_vs_random.py
+    .venv/bin/python experiments/nsga2_vs_random.py [--pop 64] [--generations 30] [--mc-samples 16] [--reeval-n 1000] [--quick]
 """
 
 from __future__ import annotations
@@ -34,17 +34,20 @@ import platform
 import time
 from pathlib import Path
 
-from discus_jax.batch import use_cpu_devices
+from discus_jax.sharding import use_cpu_devices
 
 N_DEVICES = use_cpu_devices()  # one XLA CPU device per core, before JAX starts
 
 import jax  # noqa: E402
 import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
+from common import hypervolume  # noqa: E402
 
+from discus_jax import pareto  # noqa: E402
+from discus_jax.defaults import FINAL_SAMPLES  # noqa: E402
 from discus_jax.objectives import HV_REF, objectives  # noqa: E402
-from discus_jax.optimize import pareto, runner  # noqa: E402
-from discus_jax.optimize.runner import PRESETS, OptimizeConfig, Optimizer  # noqa: E402
+from discus_jax.optimization import PRESETS, OptimizeConfig, Optimizer  # noqa: E402
+from discus_jax.optimization.runner import FINAL_BATCH, front_metrics  # noqa: E402
 from discus_jax.robustness import evaluate_batched, make_robust_evaluator  # noqa: E402
 from discus_jax.variables import GA_HIGH, GA_LOW, N_VARS  # noqa: E402
 
@@ -55,10 +58,9 @@ def front_of(F, cv):
 
 
 def hv(F) -> float:
+    """Hypervolume of ``F: float[k, 2]`` = (-distance, F2) against :data:`HV_REF`."""
     F = np.asarray(F, dtype=float).reshape(-1, 2)
-    if len(F) == 0:
-        return 0.0
-    return float(pareto.hypervolume_2d(jnp.asarray(F, jnp.float32), jnp.asarray(HV_REF, jnp.float32)))
+    return hypervolume(-F[:, 0], F[:, 1])
 
 
 def dominated_fraction(A, B) -> float:
@@ -84,10 +86,15 @@ def main(argv=None):
     p.add_argument("--pop", type=int, default=PRESETS["quick"]["pop"])
     p.add_argument("--generations", type=int, default=PRESETS["quick"]["generations"])
     p.add_argument("--mc-samples", type=int, default=PRESETS["quick"]["mc_samples"])
-    p.add_argument("--reeval-n", type=int, default=1000, help="fresh n for re-evaluating both fronts (0: skip)")
+    p.add_argument(
+        "--reeval-n", type=int, default=FINAL_SAMPLES, help="fresh n for re-evaluating both fronts (0: skip)"
+    )
     p.add_argument("--no-survivor-resampling", action="store_true", help="NSGA-II without survivors' resampling")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--quick", action="store_true", help="pop 8, 2 generations, n 4, re-evaluation n 16 (smoke run)")
     a = p.parse_args(argv)
+    if a.quick:
+        a.pop, a.generations, a.mc_samples, a.reeval_n = 8, 2, 4, 16
     a.out.mkdir(parents=True, exist_ok=True)
     t_all = time.perf_counter()
 
@@ -104,12 +111,11 @@ def main(argv=None):
         cfg.conditions,
         cfg.aero_model(),
         n=cfg.mc_samples,
-        sampler=cfg.sampler,
+        sampler=cfg.sampler_object(cfg.seed),
         crn=cfg.crn,
-        sobol_seed=cfg.seed,
         solver=cfg.solver(),
         t_max=cfg.t_max,
-        dtype=jnp.float32,
+        backend=cfg.backend_object(),
     )
     opt = Optimizer(cfg, evaluate=ev)
     throws = opt.evaluations_after(cfg.generations)
@@ -122,14 +128,14 @@ def main(argv=None):
     # ---- NSGA-II
     t0 = time.perf_counter()
     state = opt.init_state()
-    hv_hist = [runner.front_metrics(state)[0]]
+    hv_hist = [front_metrics(state.population)[0]]
     for g in range(1, cfg.generations + 1):
         state = opt.step(state, g)
-        hv_hist.append(runner.front_metrics(state)[0])
-    jax.block_until_ready(state.F)
+        hv_hist.append(front_metrics(state.population)[0])
+    pop = jax.block_until_ready(state.population)
     t_nsga = time.perf_counter() - t0
-    Fn, cvn = np.asarray(state.F, float), np.asarray(state.cv, float)
-    Xn = np.asarray(state.X, float)
+    Fn, cvn = np.asarray(pop.F, float), np.asarray(pop.cv, float)
+    Xn = np.asarray(pop.X, float)
     fn = front_of(Fn, cvn)
     print(f"  {t_nsga:.1f} s; front {len(fn)} points, HV {hv(Fn[fn]):.2f}")
 
@@ -191,7 +197,7 @@ def main(argv=None):
     if a.reeval_n >= 2:
         t0 = time.perf_counter()
         Xboth = np.concatenate([Xn[fn], Xr[fr]]).astype(np.float32)
-        rob = evaluate_batched(opt.final_evaluate, Xboth, opt.final_key, runner.FINAL_BATCH)
+        rob = evaluate_batched(opt.final_evaluate, Xboth, opt.final_key, FINAL_BATCH)
         # nominal distances are deterministic (F1 and feasibility unchanged); F2 is re-estimated
         f2 = np.asarray(rob.f2, float)
         An = np.stack([np.r_[A[:, 0], B[:, 0]], f2], 1)[: len(fn)]

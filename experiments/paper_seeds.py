@@ -1,7 +1,7 @@
 """Fig. 8 at the seed's scale, several seeds: NSGA-II and ARGA, pop 500 x 700 generations x n = 50.
 
 Each (algorithm, seed) is one run of ``discus-jax optimize --preset paper --algorithm ALG --seed S``
-(the library's :func:`~discus_jax.optimize.runner.run_optimization`: survivors resampled every
+(the library's :func:`~discus_jax.optimization.run_optimization`: survivors resampled every
 generation, the final front re-estimated on n = 1000 fresh perturbations per member, keys
 independent of the search's) in the folder ``RUNS/ALG_sS``. A folder that already holds a finished
 run (``pareto.csv``) is read, one with a checkpoint is resumed, a missing one is run. Seed 0 of each
@@ -10,7 +10,7 @@ algorithm is, by default, the stored full-scale run of ``results/paper_study`` (
 
 Per run, from its ``pareto.csv`` and ``sweet_spot.json``: the front's hypervolume with F1 = -(nominal
 distance) and the fresh F2 (reference point :data:`discus_jax.objectives.HV_REF` = (0 m, 5 m), by
-:func:`discus_jax.optimize.pareto.hypervolume_2d`) beside the hypervolume with the F2 the search
+:func:`discus_jax.pareto.hypervolume_2d`) beside the hypervolume with the F2 the search
 selected with (biased high by that selection), the longest and the most robust member, and the
 sweet spot (the knee rule) with its fresh F2 and foul fraction; the search's wall time and
 trajectories per second (``history.csv``) beside the number of front members that barely spin
@@ -35,15 +35,17 @@ import json
 from dataclasses import replace
 from pathlib import Path
 
-from discus_jax.batch import use_cpu_devices
+from discus_jax.sharding import use_cpu_devices
 
 N_DEVICES = use_cpu_devices()  # one XLA CPU device per core, before JAX starts
 
 import numpy as np  # noqa: E402
-from front_compare import hypervolume, read_front  # noqa: E402
+from common import hypervolume  # noqa: E402
 
-from discus_jax.optimize.config import PRESETS, OptimizeConfig  # noqa: E402
-from discus_jax.optimize.runner import run_optimization  # noqa: E402
+from discus_jax.objectives import HV_REF  # noqa: E402
+from discus_jax.optimization import PRESETS, OptimizeConfig, run_optimization  # noqa: E402
+from discus_jax.optimization.outputs import read_pareto  # noqa: E402
+from discus_jax.solvers import DEFAULT_SOLVER  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
 STORED = {"nsga2": HERE / "results" / "paper_study", "arga": HERE / "results" / "paper_study_arga"}
@@ -100,13 +102,12 @@ def tumbling(X) -> np.ndarray:
     import jax
     import jax.numpy as jnp
 
-    from discus_jax.solvers import InertialLawsonRK4
     from discus_jax.step_rule import StepRule, release_rates
     from discus_jax.throw import default_aero
     from discus_jax.variables import Conditions, to_si
 
     aero, cond = default_aero(), Conditions()
-    rule = InertialLawsonRK4().step  # the default solver's rule (discus_jax.solvers.DEFAULT_SOLVER)
+    rule = DEFAULT_SOLVER.step  # the default solver's rule
     assert isinstance(rule, StepRule)
     tau = jax.vmap(lambda x: release_rates(to_si(x), cond, rule, aero).tumble)(jnp.asarray(X, jnp.float32))
     return np.asarray(tau) > 2.0
@@ -114,7 +115,7 @@ def tumbling(X) -> np.ndarray:
 
 def summarize(algorithm: str, seed: int, folder: Path) -> dict:
     """One run's row (module docstring) from its ``pareto.csv`` and ``sweet_spot.json``."""
-    fr = read_front(folder)
+    fr = read_pareto(folder)
     sweet = json.loads((folder / "sweet_spot.json").read_text())
     d = fr["distance_m"]
     i, j = int(np.argmax(d)), int(np.argmin(d))
@@ -190,7 +191,7 @@ def main(argv=None):
         for r in rows:
             w.writerow([r[c] if isinstance(r[c], str) else f"{float(r[c]):.6g}" for c in COLUMNS])
     scale = QUICK if a.quick else dict(PRESETS["paper"], final_samples=OptimizeConfig().final_samples)
-    summary = {"scale": scale, "hv_ref": [0.0, 5.0], "devices": N_DEVICES, "per_algorithm": per_alg, "runs": rows}
+    summary = {"scale": scale, "hv_ref": list(HV_REF), "devices": N_DEVICES, "per_algorithm": per_alg, "runs": rows}
     (a.out / "summary.json").write_text(json.dumps(summary, indent=2, default=float) + "\n")
     _plot(a.out / "paper_seeds.png", rows, scale)
     return summary
@@ -205,7 +206,7 @@ def _plot(path: Path, rows, scale):
     fig, ax = plt.subplots(figsize=(7, 4.8))
     styles = ("-", "--", ":", "-.")
     for r in rows:
-        fr = read_front(Path(r["folder"]))
+        fr = read_pareto(Path(r["folder"]))
         o = np.argsort(fr["distance_m"])
         ax.plot(
             fr["distance_m"][o],

@@ -3,7 +3,7 @@
 A finished run (default ``experiments/results/paper_study/``, the paper-scale NSGA-II run) has
 a front of k members. Two ways to spend a few more trajectories on it:
 
-* **polish** (:func:`discus_jax.refine.polish_front`, what ``discus-jax refine --front`` runs):
+* **polish** (:func:`discus_jax.refinement.polish_front`, what ``discus-jax refine --front`` runs):
   every member refined by Adam for its own augmented Chebyshev weight on an SAA set of
   ``--mc-samples`` perturbations, ``--steps`` steps at a fixed 10 ms step; it flies
   ``T_p = (1 + S + 1) k (1 + n)`` trajectories (forward and reverse passes counted once);
@@ -12,7 +12,7 @@ a front of k members. Two ways to spend a few more trajectories on it:
   count) reach ``T_p`` (at least 1), and also ``4 G``.
 
 The start front, the polished one and the extended runs' fronts are then flown on the same
-``--fresh`` perturbed throws (:func:`discus_jax.refine.fresh_front_evaluation`: the key is
+``--fresh`` perturbed throws (:func:`discus_jax.refinement.fresh_front_evaluation`: the key is
 independent of every search and SAA key; fronts of unequal size are padded with copies of
 their own members, which leaves a hypervolume unchanged), and their hypervolumes of
 ``(-distance, F2)`` (reference ``HV_REF`` = (0 m, 5 m)) compared with bootstrap standard
@@ -40,26 +40,21 @@ import tempfile
 import time
 from pathlib import Path
 
-from discus_jax.batch import use_cpu_devices
+from discus_jax.sharding import use_cpu_devices
 
 use_cpu_devices()  # one XLA CPU device per core, before JAX starts
 
 import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
 
-from discus_jax import refine as R  # noqa: E402
+from discus_jax import refinement as R  # noqa: E402
 from discus_jax.batch import make_batch_simulator  # noqa: E402
-from discus_jax.cli.flags import designs_from_csv  # noqa: E402
 from discus_jax.objectives import HV_REF  # noqa: E402
-from discus_jax.optimize.checkpoint import read_run_config  # noqa: E402
-from discus_jax.optimize.runner import Optimizer, run_optimization  # noqa: E402
+from discus_jax.optimization import OptimizeConfig, Optimizer, run_optimization  # noqa: E402
+from discus_jax.optimization.checkpoint import read_run_config  # noqa: E402
+from discus_jax.optimization.outputs import read_pareto  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
-
-
-def read_front(path: Path) -> np.ndarray:
-    """The 14 design columns of a ``pareto.csv``: ``float[k, 14]`` (Table 1 units)."""
-    return designs_from_csv(path, "--run")[0]
 
 
 def pad(front: np.ndarray, k: int) -> np.ndarray:
@@ -80,12 +75,10 @@ def extend(run: Path, generations: int, work: Path) -> tuple[np.ndarray, int, fl
     run_optimization(cfg, dst, resume=True, progress=None)
     wall = time.perf_counter() - t0
     spent = Optimizer(cfg).evaluations_after(cfg.generations) - before
-    return read_front(dst / "pareto.csv"), int(spent), wall
+    return read_pareto(dst)["X"], int(spent), wall
 
 
 def quick_run(work: Path) -> Path:
-    from discus_jax.optimize.config import OptimizeConfig
-
     out = work / "tiny"
     run_optimization(OptimizeConfig(pop=8, generations=3, mc_samples=3, final_samples=20), out, progress=None)
     return out
@@ -108,7 +101,7 @@ def main(argv=None):
         steps, n_saa, n_fresh = (1, 2, 20) if a.quick else (a.steps, a.mc_samples, a.fresh)
         if not (run / "checkpoint.npz").exists():
             raise SystemExit(f"--run {run}: no checkpoint.npz to resume from")
-        X0 = read_front(run / "pareto.csv")
+        X0 = read_pareto(run)["X"]
         k = len(X0)
         cfg = R.RefineConfig(objective=R.Chebyshev(), steps=steps, mc_samples=n_saa, seed=a.seed)
         print(f"polish {k} members of {run / 'pareto.csv'}: {steps} steps, SAA n = {n_saa}", flush=True)
@@ -123,7 +116,7 @@ def main(argv=None):
             print(f"  +{g} generations: {spent:,} trajectories in {wall:.1f} s, front of {len(front)}", flush=True)
     fronts = {"start": X0, "polished": pol.x_end} | {f"+{g} generations": f for g, (f, _, _) in runs.items()}
     kmax = max(len(f) for f in fronts.values())
-    sim = make_batch_simulator(dtype=jnp.float64, backend="auto")
+    sim = make_batch_simulator(dtype=jnp.float64)
     _, fresh_key = R.refine_keys(a.seed)
     t0 = time.perf_counter()
     fe = R.fresh_front_evaluation(

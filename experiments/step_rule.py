@@ -3,12 +3,13 @@
     python experiments/step_rule.py [--seeds 20140101,777,4242] [--n 400] [--out experiments/results/step_rule.json]
 
 For each seed, ``n`` releases uniform in the GA box. For each coefficient model
-(``smooth``: piecewise linear in AoA, the default; ``spline``: C2 natural cubic
-spline through the same nodes) the diffrax float64 reference of that model is
+(``--methods``, names of :data:`discus_jax.aero.INTERPOLANTS`; default the package's interpolant,
+:data:`discus_jax.aero.DEFAULT_INTERPOLANT`: piecewise linear in AoA, and ``spline``: C2 natural
+cubic spline through the same nodes) the diffrax float64 reference of that model is
 computed, then the ``inertial`` RK4 simulator's worst and median |distance error|
 (float32) with the default rule (:func:`discus_jax.step_rule.step_for` of the model)
 and with fixed steps of 2.5, 5 and 10 ms, the step histogram of the rule and the
-throughput; for ``smooth`` also looser rules (``--rules``), to show the margins.
+throughput; for the default interpolant also looser rules (``--rules``), to show the margins.
 Seeds 20140101 (its first 200 releases are ``tests/test_reference.py``'s) and 777
 were used, with ``benchmarks/step_size.py``'s sets, to calibrate the rule; 4242 is a
 fresh check. This is where the README's figures on the rule's fresh validation sets
@@ -21,10 +22,11 @@ percentile and median error against the diffrax reference (rtol = atol = 1e-10) 
 and for the worst one at the rule's step its conditioning: the largest change of the
 reference distance under five random relative changes of the release of 1e-7 and 1e-6.
 Last, how many tumble halvings the rule needs (``StepRule.tumble_halvings``, default 2): on the
-tables of ``tests/test_step_rule_tables.py`` (the shipped one and ``tests/aero_tables.py``'s
-variants, 200 releases each, its cached references), the worst error of all releases and of the
-slowly spinning eighth with 0 to 3 halvings, and the steps that costs. ``--tumbling-only`` runs
-these last two parts alone.
+shipped table and the variant tables of :mod:`discus_jax.aero_data.variants` (200 releases each,
+:func:`~discus_jax.aero_data.variants.releases` of seed 11, the tables ``tests/test_step_rule_tables.py``
+checks), against their references (:func:`~discus_jax.aero_data.variants.reference_distances`,
+cached in ``--cache``), the worst error of all releases and of the slowly spinning eighth with 0 to
+3 halvings, and the steps that costs. ``--tumbling-only`` runs these last two parts alone.
 """
 
 from __future__ import annotations
@@ -34,7 +36,7 @@ import json
 import time
 from pathlib import Path
 
-from discus_jax.batch import use_cpu_devices
+from discus_jax.sharding import use_cpu_devices
 
 use_cpu_devices(2)
 
@@ -43,25 +45,35 @@ import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
 
 from discus_jax import aero, reference, step_rule, throw, variables  # noqa: E402
-from discus_jax.batch import make_batch_simulator  # noqa: E402
+from discus_jax.aero_data import variants  # noqa: E402
+from discus_jax.batch import XLA, make_batch_simulator  # noqa: E402
 from discus_jax.solvers import InertialLawsonRK4  # noqa: E402
 
 STEPS = ("auto", 0.0025, 0.005, 0.01)
+DEFAULT_METHOD = aero.interpolant_name(aero.DEFAULT_INTERPOLANT)
+#: The tables' releases (``tests/test_step_rule_tables.py``'s): count and seed of ``variants.releases``.
+TABLE_RELEASES, TABLE_SEED = 200, 11
+CACHE = Path(__file__).resolve().parent / "results" / "step_rule_tables_reference.npz"
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", default="20140101,777,4242")
     ap.add_argument("--n", type=int, default=400)
-    ap.add_argument("--methods", default="smooth,spline")
+    ap.add_argument(
+        "--methods",
+        default=f"{DEFAULT_METHOD},spline",
+        help=f"comma-separated interpolants of discus_jax.aero.INTERPOLANTS (default {DEFAULT_METHOD},spline)",
+    )
     ap.add_argument(
         "--rules",
         default="0.06:0.2,0.05:0.15,0.05:0",
-        help="extra StepRule(turn_rad:cm_moment) variants for smooth, to show the calibration's margins",
+        help="extra StepRule(turn_rad:cm_moment) variants for the default interpolant, to show the calibration's margins",
     )
     ap.add_argument("--out", type=Path, default=Path(__file__).parent / "results" / "step_rule.json")
     ap.add_argument("--tumbling-seeds", default="11,12")
     ap.add_argument("--tumbling-only", action="store_true", help="run only the tumbling-throw part")
+    ap.add_argument("--cache", type=Path, default=CACHE, help="reference distances of the tables (computed if missing)")
     a = ap.parse_args(argv)
     jax.config.update("jax_enable_x64", True)
     res = {"n": a.n, "results": {}}
@@ -79,13 +91,13 @@ def main(argv=None) -> int:
             h = np.asarray(jax.vmap(lambda x, m=model: step_rule.step_for(x, rule=step_rule.AUTO_STEP, aero=m))(x_si))
             hist = {f"{k * 1e3:g} ms": int(v) for k, v in zip(*np.unique(h, return_counts=True))}
             extra = []
-            if method == "smooth":
+            if method == DEFAULT_METHOD:
                 for spec in [r for r in a.rules.split(",") if r.strip()]:
                     t, c = (float(v) for v in spec.split(":"))
                     extra.append(step_rule.StepRule(turn_rad=t, cm_moment=c))
             for dt in STEPS + tuple(extra):
                 solver = InertialLawsonRK4() if dt == "auto" else InertialLawsonRK4(step=dt)
-                sim = make_batch_simulator(aero=model, solver=solver, dtype=jnp.float32)
+                sim = make_batch_simulator(aero=model, solver=solver)
                 d = np.asarray(sim(X).distance, float)
                 t0 = time.perf_counter()
                 jax.block_until_ready(sim(X).distance)
@@ -107,7 +119,7 @@ def main(argv=None) -> int:
     tumbling_seeds = [int(s) for s in a.tumbling_seeds.split(",") if s.strip()]
     if tumbling_seeds:
         res["tumbling"] = tumbling(tumbling_seeds)
-    res["tumble_halvings"] = tumble_halvings()
+    res["tumble_halvings"] = tumble_halvings(a.cache)
     a.out.parent.mkdir(parents=True, exist_ok=True)
     a.out.write_text(json.dumps(res, indent=2) + "\n")
     print(f"wrote {a.out}")
@@ -136,7 +148,9 @@ def tumbling(seeds, n: int = 4500, tol: float = 1e-10) -> dict:
     worst_at_rule = None
     for dt in (0.00125, 0.000625, 0.0003125):
         solver = InertialLawsonRK4(step=dt)
-        sim = jax.jit(jax.vmap(lambda x, s=solver: throw.simulate(x, aero=model, solver=s, loop="while").distance))
+        sim = jax.jit(
+            jax.vmap(lambda x, s=solver: throw.simulate(x, aero=model, solver=s, loop=throw.While()).distance)
+        )
         for dtype in (jnp.float32, jnp.float64):
             e = np.abs(np.asarray(sim(jnp.asarray(S, dtype)), np.float64) - ref) * 100
             k = int(np.argmax(e))
@@ -179,44 +193,43 @@ def tumbling(seeds, n: int = 4500, tol: float = 1e-10) -> dict:
     return out
 
 
-def tumble_halvings(caps=(0, 1, 2, 3)) -> dict:
+def tumble_halvings(cache: Path, caps=(0, 1, 2, 3)) -> dict:
     """The last part of the module docstring: ``{table: {cap: row}}``."""
-    import sys
     import tempfile
 
-    tests = Path(__file__).resolve().parent.parent / "tests"
-    sys.path.insert(0, str(tests))
-    try:
-        import test_step_rule_tables as tables
-    finally:
-        sys.path.pop(0)
     out = {}
-    folder = Path(tempfile.mkdtemp())
-    for name in ("shipped", *tables.T.VARIANTS):
-        model, paths = tables._table(name, folder)
-        x = tables.T.releases(tables.N, tables.SEED)
-        ref = tables._reference(name, model, paths, x)
-        slow = slice(0, tables.N // 8)
-        for cap in caps:
-            solver = InertialLawsonRK4(step=step_rule.AUTO_STEP._replace(tumble_halvings=cap))
-            d = np.asarray(make_batch_simulator(aero=model, solver=solver, chunk=64, backend="xla")(x).distance)
-            e = np.abs(d.astype(np.float64) - ref) * 100
-            h = np.asarray(
-                jax.vmap(lambda xi, s=solver: s.step_size(variables.to_si(xi), variables.Conditions(), model))(
-                    jnp.asarray(x)
-                )
+    with tempfile.TemporaryDirectory() as tmp:
+        for name in ("shipped", *variants.VARIANTS):
+            out[name] = _halvings(name, Path(tmp), cache, caps)
+    return out
+
+
+def _halvings(name: str, folder: Path, cache: Path, caps) -> dict:
+    model, paths = variants.variant_model(name, folder)
+    x = variants.releases(TABLE_RELEASES, TABLE_SEED)
+    ref = variants.reference_distances(name, model, paths, x, cache)
+    slow = slice(0, TABLE_RELEASES // 8)
+    out = {}
+    for cap in caps:
+        solver = InertialLawsonRK4(step=step_rule.AUTO_STEP._replace(tumble_halvings=cap))
+        d = np.asarray(make_batch_simulator(aero=model, solver=solver, backend=XLA(chunk=64))(x).distance)
+        e = np.abs(d.astype(np.float64) - ref) * 100
+        h = np.asarray(
+            jax.vmap(lambda xi, s=solver: s.step_size(variables.to_si(xi), variables.Conditions(), model))(
+                jnp.asarray(x)
             )
-            row = {
-                "worst_cm": float(e.max()),
-                "slow_spin_worst_cm": float(e[slow].max()),
-                "mean_steps_per_s": float(np.mean(1 / h)),
-            }
-            out.setdefault(name, {})[str(cap)] = row
-            print(
-                f"  {name:13s} tumble halvings {cap}: worst {row['worst_cm']:.3f} cm, slowly spinning eighth "
-                f"{row['slow_spin_worst_cm']:.3f} cm, mean 1/h {row['mean_steps_per_s']:.0f} steps/s of flight",
-                flush=True,
-            )
+        )
+        row = {
+            "worst_cm": float(e.max()),
+            "slow_spin_worst_cm": float(e[slow].max()),
+            "mean_steps_per_s": float(np.mean(1 / h)),
+        }
+        out[str(cap)] = row
+        print(
+            f"  {name:13s} tumble halvings {cap}: worst {row['worst_cm']:.3f} cm, slowly spinning eighth "
+            f"{row['slow_spin_worst_cm']:.3f} cm, mean 1/h {row['mean_steps_per_s']:.0f} steps/s of flight",
+            flush=True,
+        )
     return out
 
 

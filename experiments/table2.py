@@ -14,8 +14,10 @@ Per key:
 
 (a perturbed throw that does not land counts as 0 m), the mean perturbed distance, the foul
 fraction (outside the sector of eqs 19-20, or not landed) and the expected legal distance
-E[FD_i · 1{in sector}] (a foul scores 0 m). Standard errors: sd/sqrt(n) for means and fractions;
-for F2 the delta method, se(F2) = sd(d_i^2) / (2 F2 sqrt(n)) with d_i = FD_i - FD_c.
+E[FD_i · 1{in sector}] (a foul scores 0 m), all by the library's one evaluation path
+(``discus_jax.robustness``: ``fly``, then ``robustness_stats``). Standard errors by its delta
+method (``DeltaMethod``): sd/sqrt(n) for the means, sqrt(p (1 - p) / n) for the foul fraction, and
+se(F2) = sqrt(n Var(d_i^2)) / (2 (n - 1) F2) with d_i = FD_i - FD_c.
 
 Any other design can be flown the same way with ``--design FILE`` (a JSON object whose
 ``"design"`` maps the 14 variable names to Table 1 values, e.g. an optimization run's
@@ -36,75 +38,41 @@ import json
 import time
 from pathlib import Path
 
-from discus_jax.batch import use_cpu_devices
+from discus_jax.sharding import use_cpu_devices
 
 N_DEVICES = use_cpu_devices()  # one XLA CPU device per core, before JAX starts
 
 import jax  # noqa: E402
 import numpy as np  # noqa: E402
+from common import figures, statistics  # noqa: E402
 
-from discus_jax.variables import MC_HALF_WIDTH, NAMES, SWEET_SPOT, as_dict, validate_design  # noqa: E402
+from discus_jax.batch import make_batch_simulator  # noqa: E402
+from discus_jax.robustness import fly  # noqa: E402
+from discus_jax.variables import NAMES, SWEET_SPOT, as_dict, validate_design  # noqa: E402
 
 SEED = {"f1_m": -78.82, "distance_m": 78.82, "f2_table2_m": 0.72, "f2_text_m": 0.48, "n": 50, "f2_sd_n50_m": 0.29}
 
 
 def fly_with_perturbations(x0, n: int, keys):
     """All library calls of this script. For each key: the nominal flight of ``x0: float[14]`` and
-    its n perturbed flights (one compiled batch of 1 + n throws, reused for every key).
+    its n perturbed throws (:func:`discus_jax.robustness.fly`, one batch of 1 + n throws per key),
+    their statistics by :func:`discus_jax.robustness.robustness_stats` (eq 18 and its companions;
+    :func:`common.statistics`).
 
-    Returns a list (one per key) of dicts of numpy arrays: ``nominal`` (distance, x, y, flight_time,
-    landed, in_sector, g1 of the nominal throw), ``pert`` (distance, landed, in_sector of the n
-    perturbed throws) and ``rob`` (``robustness.Robustness`` fields, eq 18 via
-    ``robustness.robustness_stats``).
+    Returns ``(nominal, runs)``: ``nominal`` the nominal :class:`~discus_jax.flight.Flight`'s fields
+    (distance, x, y, flight_time, landed, in_sector, g1), and per key a dict of ``throws`` (the
+    per-throw :class:`~discus_jax.robustness.Throws`, index 0 nominal) and ``stats``
+    (:func:`common.figures` of the :class:`~discus_jax.robustness.Robustness`).
     """
-    import jax.numpy as jnp
-
-    from discus_jax.batch import make_batch_simulator
-    from discus_jax.robustness import perturbations, robustness_stats
-
     sim = make_batch_simulator()  # the seed's conditions (variables.Conditions()), default aero model
-    out = []
+    fl = sim(x0[None])
+    fields = ("distance", "x", "y", "flight_time", "landed", "in_sector", "g1")
+    nominal = {k: np.asarray(getattr(fl, k))[0] for k in fields}
+    runs = []
     for key in keys:
-        delta = np.asarray(perturbations(key, 1, n, "mc"), float)[0] * MC_HALF_WIDTH
-        X = np.concatenate([x0[None], x0[None] + delta]).astype(np.float32)
-        fl = sim(X)
-        nominal = {k: np.asarray(getattr(fl, k))[0] for k in ("distance", "x", "y", "flight_time", "landed")}
-        nominal.update(in_sector=np.asarray(fl.in_sector)[0], g1=np.asarray(fl.g1)[0])
-        pert = {k: np.asarray(getattr(fl, k))[1:] for k in ("distance", "landed", "in_sector")}
-        rob = robustness_stats(
-            jnp.asarray(fl.distance[:1]),
-            jnp.asarray(fl.landed[:1]),
-            jnp.asarray(fl.g1[:1]),
-            jnp.asarray(fl.distance[None, 1:]),
-            jnp.asarray(fl.landed[None, 1:]),
-            jnp.asarray(fl.in_sector[None, 1:]),
-        )
-        out.append({"nominal": nominal, "pert": pert, "rob": {k: float(v[0]) for k, v in rob._asdict().items()}})
-    return out
-
-
-def fresh_stats(nominal, pert, rob):
-    """Eq-18 F2, mean perturbed distance, foul fraction and expected legal distance with standard errors."""
-    n = len(pert["distance"])
-    fc = float(nominal["distance"]) if nominal["landed"] else 0.0
-    fd = np.where(pert["landed"], np.nan_to_num(pert["distance"].astype(float)), 0.0)
-    d2 = (fd - fc) ** 2
-    f2 = float(np.sqrt(d2.sum() / (n - 1)))
-    foul = (~pert["in_sector"]).astype(float)
-    legal = np.where(pert["in_sector"], fd, 0.0)
-    sq = np.sqrt(n)
-    return {
-        "n": n,
-        "f2_m": f2,
-        "f2_se_m": float(d2.std(ddof=1) / (2.0 * f2 * sq)) if f2 > 0 else 0.0,
-        "f2_library_m": rob["f2"],  # robustness_stats: must equal f2_m
-        "mean_distance_m": float(fd.mean()),
-        "mean_distance_se_m": float(fd.std(ddof=1) / sq),
-        "foul_fraction": float(foul.mean()),
-        "foul_fraction_se": float(foul.std(ddof=1) / sq),
-        "expected_legal_m": float(legal.mean()),
-        "expected_legal_se_m": float(legal.std(ddof=1) / sq),
-    }
+        t = fly(x0[None], sim, key, n)
+        runs.append({"throws": t, "stats": figures(statistics(t))})
+    return nominal, runs
 
 
 def main(argv=None):
@@ -128,9 +96,8 @@ def main(argv=None):
         if missing:
             p.error(f"--design {a.design}: 'design' lacks {', '.join(missing)}")
         x0, label = validate_design([float(d[nm]) for nm in NAMES]), str(a.design)
-    runs = fly_with_perturbations(x0, a.n, [jax.random.key(s) for s in a.seeds])
-    nom = runs[0]["nominal"]
-    stats = [fresh_stats(r["nominal"], r["pert"], r["rob"]) for r in runs]
+    nom, runs = fly_with_perturbations(x0, a.n, [jax.random.key(s) for s in a.seeds])
+    stats = [r["stats"] for r in runs]
     f2s = np.array([s["f2_m"] for s in stats])
     ses = np.array([s["f2_se_m"] for s in stats])
     summary = {
@@ -186,8 +153,9 @@ def _plot(path, runs, stats, d0, seeds):
 
     fig, ax = plt.subplots(figsize=(7, 4.2))
     for r, st, s, c in zip(runs, stats, seeds, ("C0", "C1")):
-        fd = np.where(r["pert"]["landed"], np.nan_to_num(r["pert"]["distance"].astype(float)), 0.0)
-        ins = r["pert"]["in_sector"]
+        t = r["throws"]
+        fd = t.distance[0, 1:]  # 0 m where not landed
+        ins = t.landed[0, 1:] & (t.g1[0, 1:] > 0)
         ax.hist(fd[ins], bins=40, histtype="step", color=c, label=f"key {s}: in sector, F2 {st['f2_m']:.2f} m")
         if (~ins).any():
             ax.hist(fd[~ins], bins=40, histtype="stepfilled", alpha=0.3, color=c, label=f"key {s}: fouls")

@@ -12,7 +12,7 @@ u_h < 0; cross wind = (0, v, 0), +Y to the thrower's right), the Table 2 design 
 δ for every wind, so the curves differ by the wind only). Reported:
 
 - distance of the nominal throw (eq 17) and whether it lands in the sector (eq 19);
-- F2 (eq 18) about the nominal distance, via `robustness.robustness_stats`;
+- F2 (eq 18) about the nominal distance, via `robustness.evaluate` (the library's evaluation path);
 - expected legal distance E[FD_i 1{in sector}] over the perturbed throws (a foul scores 0 m), and
   the foul fraction.
 
@@ -36,53 +36,60 @@ import json
 import time
 from pathlib import Path
 
-from discus_jax.batch import use_cpu_devices
+from discus_jax.sharding import use_cpu_devices
 
 N_DEVICES = use_cpu_devices()  # one XLA CPU device per core, before JAX starts
 
 import jax  # noqa: E402
 import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
-from front_compare import perturbed_stats  # noqa: E402
+from common import figures  # noqa: E402
 
-from discus_jax.robustness import perturbations  # noqa: E402
-from discus_jax.variables import GA_HIGH, GA_LOW, MC_HALF_WIDTH, SWEET_SPOT, Conditions, index  # noqa: E402
+from discus_jax.batch import XLA, BatchSimulator  # noqa: E402
+from discus_jax.defaults import BATCH_DTYPE  # noqa: E402
+from discus_jax.robustness import evaluate  # noqa: E402
+from discus_jax.variables import GA_HIGH, GA_LOW, SWEET_SPOT, Conditions, index  # noqa: E402
 
 
-def make_wind_simulator(size: int):
-    """`fly(X: float[B, 14] (Table 1 units), wind: float[3] [m/s]) -> (distance, landed, in_sector, g1)`.
+class WindSimulator:
+    """Batch simulators ``sim(X: float[B, 14]) -> Flight`` at any wind, from one jitted program.
 
-    The wind is a traced argument of one jitted program (the other conditions are the seed's
-    defaults) and every batch is padded to `size` rows (copies of row 0, trimmed from the result),
-    so all calls reuse one compilation. Calls the package's batch API here only.
+    The wind is a traced argument (the other conditions are the seed's defaults) and every batch is
+    padded to ``size`` rows (copies of row 0, trimmed from the result), so all calls reuse one
+    compilation; :meth:`at` gives the simulator of one wind (what
+    :func:`discus_jax.robustness.evaluate` flies). XLA's sharded driver
+    (:func:`discus_jax.sharding.sharded_simulate`) over all devices.
     """
-    from discus_jax.aero import default_model
-    from discus_jax.batch import batch_mesh, sharded_simulate
 
-    mesh = batch_mesh()
-    aero = default_model()
+    def __init__(self, size: int):
+        from discus_jax.aero import default_model
+        from discus_jax.sharding import batch_mesh, sharded_simulate
 
-    @jax.jit
-    def run(x, wind):
-        fl = sharded_simulate(x, Conditions(wind=wind), aero, mesh=mesh)
-        return fl.distance, fl.landed, fl.in_sector, fl.g1
+        self.size = int(size)
+        self.dtype = np.dtype(BATCH_DTYPE)
+        mesh, aero = batch_mesh(), default_model()
+        self._run = jax.jit(
+            lambda x, wind: sharded_simulate(x, Conditions(wind=wind), aero, mesh=mesh)._replace(trajectory=None)
+        )
 
-    def fly(X, wind):
-        X = np.asarray(X, np.float32)
+    def __call__(self, X, wind):
+        X = np.asarray(X, self.dtype)
         b = X.shape[0]
-        if b > size:
-            raise ValueError(f"batch of {b} designs > size {size}")
-        Xp = np.concatenate([X, np.repeat(X[:1], size - b, axis=0)])
-        out = run(jnp.asarray(Xp), jnp.asarray(wind, jnp.float32))
-        return tuple(np.asarray(v)[:b] for v in out)
+        if b > self.size:
+            raise ValueError(f"batch of {b} designs > size {self.size}")
+        Xp = np.concatenate([X, np.repeat(X[:1], self.size - b, axis=0)])
+        fl = self._run(jnp.asarray(Xp), jnp.asarray(wind, self.dtype))
+        return jax.tree_util.tree_map(lambda v: np.asarray(v)[:b], fl)
 
-    return fly
+    def at(self, wind) -> BatchSimulator:
+        """The batch simulator ``X -> Flight`` at one ``wind`` [m/s]."""
+        return BatchSimulator(lambda X: self(X, wind), backend=XLA(), dtype=self.dtype)
 
 
-def wind_stats(fly, x0, delta, wind):
-    """Nominal distance, in-sector flag, F2, expected legal distance and foul fraction at one wind."""
-    X = np.concatenate([x0[None], x0 + delta])
-    s = perturbed_stats(*fly(X, wind))
+def wind_stats(fly, x0, key, n: int, wind):
+    """Nominal distance, in-sector flag, F2, expected legal distance and foul fraction at one wind:
+    :func:`discus_jax.robustness.evaluate` on the n perturbations of ``key`` (the same at every wind)."""
+    s = figures(evaluate(x0[None], fly.at(wind), key, n))
     return {k: s[k] for k in ("distance_m", "in_sector", "g1_m", "f2_m", "expected_legal_m", "foul_fraction")}
 
 
@@ -101,8 +108,8 @@ def retune_grid(x0, span: float, step: float):
 
 def retuned(fly, X, wind):
     """Longest in-sector throw over the designs `X` at `wind`: `(distance, gamma, pitch)`."""
-    d, _, ins, _ = fly(X, wind)
-    score = np.where(ins, d.astype(float), -np.inf)
+    fl = fly(X, wind)
+    score = np.where(fl.in_sector, fl.distance.astype(float), -np.inf)
     k = int(np.argmax(score))
     return float(score[k]), float(X[k, index("gamma")]), float(X[k, index("pitch")])
 
@@ -125,15 +132,15 @@ def main(argv=None):
         p.error("--n >= 2, --step > 0 and --max-wind > 0 needed")
     t0 = time.perf_counter()
     x0 = SWEET_SPOT.astype(float)
-    delta = np.asarray(perturbations(jax.random.key(a.seed), 1, a.n, "mc"), float)[0] * MC_HALF_WIDTH
+    key = jax.random.key(a.seed)  # the same n perturbations at every wind
     speeds = np.round(np.arange(-a.max_wind, a.max_wind + a.step / 2, a.step), 6)
     Xr = retune_grid(x0, a.retune_span, a.retune_step)
-    fly = make_wind_simulator(max(1 + a.n, len(Xr)))
+    fly = WindSimulator(max(1 + a.n, len(Xr)))
     rows = []
     for kind in ("head", "cross"):
         for u in speeds:
             wind = (-u, 0.0, 0.0) if kind == "head" else (0.0, u, 0.0)
-            r = {"kind": kind, "speed_m_s": float(u), "wind": list(wind), **wind_stats(fly, x0, delta, wind)}
+            r = {"kind": kind, "speed_m_s": float(u), "wind": list(wind), **wind_stats(fly, x0, key, a.n, wind)}
             if kind == "head":
                 r["retuned_distance_m"], r["retuned_gamma_deg"], r["retuned_pitch_deg"] = retuned(fly, Xr, wind)
             rows.append(r)

@@ -252,7 +252,7 @@ def test_sweep_grid_axis_of_length_one_plots_a_profile(capsys, tmp_path):
     rc, out, err = run(capsys, *argv, "--chunk", "8")
     assert rc == 0, err
     assert png.stat().st_size > 10_000 and len(np.genfromtxt(csv, delimiter=",", names=True)) == 5
-    assert f"plot {png}" in out and f"csv  {csv}" in out
+    assert f"plot {png}" in out and f"out  {csv}" in out
     assert files_under(tmp_path) == ["h.csv", "h.png"]  # no temporary file left
 
 

@@ -18,7 +18,7 @@ import sys
 from ..variables import InputError
 from . import aero, optimize, refine, robustness, sensitivity, simulate, sweep
 
-__all__ = ["COMMANDS", "main", "build_parser"]
+__all__ = ["COMMANDS", "main", "build_parser", "compilation_cache"]
 
 #: The subcommands, in the order ``--help`` lists them.
 COMMANDS = (simulate, aero, robustness, optimize, sweep, refine, sensitivity)
@@ -35,6 +35,30 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def compilation_cache() -> str | None:
+    """Turn on JAX's persistent compilation cache for this process, so that a second run of a command
+    does not compile its programs again: in ``$JAX_COMPILATION_CACHE_DIR`` when set, else in
+    ``discus_jax/jax`` under the user's cache folder (``$DISCUS_JAX_CACHE``, ``$XDG_CACHE_HOME`` or
+    ``~/.cache``, where the native kernel is kept too). ``DISCUS_JAX_COMPILATION_CACHE=0`` turns it off.
+    Returns the folder (None: off)."""
+    import os
+
+    import jax
+
+    if os.environ.get("DISCUS_JAX_COMPILATION_CACHE", "1").strip().lower() in ("0", "off", "no", "false"):
+        return None
+    from ..native.build import cache_dir
+
+    folder = os.environ.get("JAX_COMPILATION_CACHE_DIR") or str(cache_dir() / "jax")
+    try:
+        os.makedirs(folder, exist_ok=True)
+    except OSError:
+        return None  # an unwritable cache is no reason to fail a command
+    jax.config.update("jax_compilation_cache_dir", folder)
+    jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.2)
+    return folder
+
+
 def main(argv=None) -> int:
     """Run ``discus-jax ARGV``; returns the exit status (argparse exits with 2 on a malformed flag)."""
     argv = [str(a) for a in (sys.argv[1:] if argv is None else argv)]
@@ -46,6 +70,7 @@ def main(argv=None) -> int:
 
     use_cpu_devices(query=False)  # one XLA CPU device per core; the backend starts later
     jax.config.update("jax_enable_x64", True)
+    compilation_cache()
     try:
         return int(args.func(args) or 0)
     except InputError as e:

@@ -10,6 +10,7 @@ Throughput figures live in ``benchmarks/throughput.py``.
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import numpy as np
 
@@ -19,6 +20,7 @@ from ..sweep import grid_designs, parse_grid, random_designs
 from ..variables import InputError
 from . import flags as F
 from .outputs import Outputs
+from .progress import Progress
 from .simulate import resolved
 
 __all__ = ["register", "run"]
@@ -49,7 +51,7 @@ def register(sub):
         p,
         json="print a JSON summary",
         plot="heatmap of a two-variable grid (a profile if one of them has COUNT 1)",
-        out=("CSV", "write inputs and outputs"),
+        out=("FILE", "write inputs and outputs: CSV, or columnar NumPy arrays for a name ending in .npz"),
     )
     p.add_argument("--float64", action="store_true", help="double precision (default float32)")
     p.add_argument(
@@ -83,24 +85,43 @@ def _designs(args, base):
     return [], random_designs(int(args.random), int(args.seed))
 
 
-def _write_csv(path, X, res):
-    head = list(V.NAMES) + [
-        "distance_m",
-        "x_m",
-        "y_m",
-        "flight_time_s",
-        "landed",
-        "in_sector",
-        "max_height_m",
-        "release_aoa_deg",
-    ]
+#: The CSV's columns after the 14 variables, from the flights' fields.
+_OUTPUT_COLUMNS = (
+    ("distance_m", "distance"),
+    ("x_m", "x"),
+    ("y_m", "y"),
+    ("flight_time_s", "flight_time"),
+    ("landed", "landed"),
+    ("in_sector", "in_sector"),
+    ("max_height_m", "max_height"),
+    ("release_aoa_deg", "release_aoa_deg"),
+)
+
+
+def _write_npz(path, X, res):
+    """Columnar output (``--out NAME.npz``): one array per column, as the CSV's, in milliseconds."""
+    cols = {name: X[:, i] for i, name in enumerate(V.NAMES)} | {c: res[k] for c, k in _OUTPUT_COLUMNS}
+    with open(path, "wb") as f:
+        np.savez(f, **cols)
+
+
+def _write_csv(path, X, res, progress=None, rows: int = 50_000):
+    """The CSV, ``rows`` lines at a time (progress after each; Ctrl-C between them)."""
+    head = ",".join(list(V.NAMES) + [c for c, _ in _OUTPUT_COLUMNS])
+    fmt = ",".join(["%.6g"] * (V.N_VARS + 4) + ["%d", "%d", "%.6g", "%.6g"])
     cols = (
         [X[:, i] for i in range(V.N_VARS)]
         + [res[k] for k in ("distance", "x", "y", "flight_time")]
         + [res["landed"].astype(int), res["in_sector"].astype(int), res["max_height"], res["release_aoa_deg"]]
     )
-    fmt = ["%.6g"] * (V.N_VARS + 4) + ["%d", "%d", "%.6g", "%.6g"]
-    np.savetxt(path, np.column_stack(cols), delimiter=",", header=",".join(head), comments="", fmt=fmt)
+    n = len(X)
+    with open(path, "w") as f:
+        f.write(head + "\n")
+        for s in range(0, n, rows):
+            block = [c[s : s + rows].tolist() for c in cols]
+            f.write("\n".join(fmt % row for row in zip(*block)) + "\n")
+            if progress is not None:
+                progress(min(s + rows, n), n)
 
 
 def _write_plot(path, grids, res, n):
@@ -148,11 +169,17 @@ def run(args) -> int:
     with Outputs() as outputs:
         out = outputs.file("--out", args.out) if lead else None
         plot = outputs.file("--plot", args.plot, figure=True) if lead else None
-        fl = sim(X)
+        progress = Progress("sweep", "throws")
+        fl = sim.in_chunks(X, progress=progress)
+        progress.close()
         res = {k: np.asarray(getattr(fl, k)) for k in _FIELDS}
         n = len(X)
-        if out is not None:
-            _write_csv(out.tmp, X, res)
+        if out is not None and Path(args.out).suffix.lower() == ".npz":
+            _write_npz(out.tmp, X, res)
+        elif out is not None:
+            writing = Progress(f"writing {args.out}", "rows")
+            _write_csv(out.tmp, X, res, writing)
+            writing.close()
         if plot is not None:
             _write_plot(plot.tmp, grids, res, n)
         outputs.commit()
@@ -188,7 +215,7 @@ def run(args) -> int:
     if summary["best_distance_m"] is not None:
         print(f"best in-sector distance {summary['best_distance_m']:.2f} m")
     if out is not None:
-        print(f"csv  {out.path}")
+        print(f"out  {out.path}")
     if plot is not None:
         print(f"plot {plot.path}")
     return 0

@@ -48,7 +48,7 @@ def run(args) -> int:
         if not (math.isfinite(a) and -90 <= a <= 90):
             raise InputError(f"--aoa = {a:g} deg: valid range is [-90, 90] deg")
     model = F.aero_from_args(args)
-    with Outputs() as outputs:
+    with Outputs(F.input_files(args)) as outputs:
         plot = outputs.file("--plot", args.plot, figure=True)
 
         import jax

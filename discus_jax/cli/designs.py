@@ -79,8 +79,9 @@ def design_from_file(path: Path, keep: dict[str, float] | None = None, *, row: i
     JSON object, or row ``row`` (0 = first data row, default 0) of a ``pareto.csv``.
 
     JSON keys and CSV columns are the variables' names or their flags' spellings (``i_t``
-    or ``it``). ``keep`` maps names to values that replace the file's (explicit flags);
-    a JSON file may then lack those. Errors name the file and the key (or row and column).
+    or ``it``); a JSON design holds those keys only, each a number. ``keep`` maps names to values
+    that replace the file's (explicit flags); a JSON file may then lack those. Errors name the
+    file and the key (or row and column).
     """
     keep = keep or {}
     path = Path(path)
@@ -99,6 +100,10 @@ def design_from_file(path: Path, keep: dict[str, float] | None = None, *, row: i
         d = json.loads(path.read_text())
     except (OSError, ValueError) as e:  # UnicodeDecodeError and JSONDecodeError are ValueErrors
         raise InputError(f"--from = {path}: cannot read a JSON design from it ({e})") from None
+    except RecursionError:
+        raise InputError(
+            f"--from = {path}: nested too deeply to be a design (a JSON object of the 14 variables)"
+        ) from None
     design = d.get("design", d) if isinstance(d, dict) else None
     if not isinstance(design, dict):
         raise InputError(f"--from = {path}: expected a JSON object of the 14 variables (or sweet_spot.json)")
@@ -107,7 +112,11 @@ def design_from_file(path: Path, keep: dict[str, float] | None = None, *, row: i
         try:
             name = V.NAMES[V.index(str(key))]
         except KeyError:
-            continue  # other fields of the file (distance_m, units...)
+            where = 'its "design" object' if "design" in d else "the design"
+            raise InputError(
+                f"--from = {path}: unknown key {key!r} in {where}; valid keys are the variables' names "
+                f"({', '.join(V.NAMES)}) or their flags' spellings"
+            ) from None
         if name in found:
             raise InputError(f"--from = {path}: keys {found[name][0]!r} and {key!r} both give {name}")
         found[name] = (str(key), value)
@@ -119,10 +128,11 @@ def design_from_file(path: Path, keep: dict[str, float] | None = None, *, row: i
         if name not in found:
             raise InputError(f"--from = {path}: key {name!r} missing (the file must give all 14 variables)")
         key, value = found[name]
-        try:
-            x[i] = float(value)  # pyright: ignore[reportArgumentType]
-        except (TypeError, ValueError):
-            raise InputError(f"--from = {path}: key {key!r} = {value!r} is not a number") from None
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise InputError(
+                f"--from = {path}: key {key!r} = {json.dumps(value)} is not a number ({V.VARIABLES[i].unit})"
+            )
+        x[i] = float(value)
     from_file = np.where([n in keep for n in V.NAMES], V.SWEET_SPOT, x)
     try:
         V.validate_design(from_file)  # the file's values, named by key

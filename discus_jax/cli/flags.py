@@ -59,6 +59,7 @@ __all__ = [
     "precision",
     "add_distributed_flags",
     "add_output_flags",
+    "input_files",
     "design_from_args",
     "conditions_from_args",
     "aero_from_args",
@@ -90,11 +91,15 @@ def whole(s: str) -> int:
         raise argparse.ArgumentTypeError(f"{s!r} is not a whole number") from None
 
 
+#: The largest seed: JAX's keys, NumPy's generators and scipy's Sobol' scrambling all take [0, 2^32 - 1].
+MAX_SEED = 2**32 - 1
+
+
 def seed(s: str) -> int:
-    """A random seed: a whole number >= 0 (numpy, scipy's Sobol' and JAX keys all take it)."""
+    """A random seed: a whole number in [0, 2^32 - 1] (numpy, scipy's Sobol' and JAX keys all take it)."""
     v = whole(s)
-    if v < 0:
-        raise argparse.ArgumentTypeError(f"{s!r}: a seed is a whole number >= 0")
+    if not 0 <= v <= MAX_SEED:
+        raise argparse.ArgumentTypeError(f"{s!r}: a seed is a whole number in [0, {MAX_SEED}]")
     return v
 
 
@@ -275,6 +280,16 @@ def aero_from_args(args):
     """Aero flags -> :class:`~discus_jax.aero.AeroModel` (the loader names a bad table's file, line, column)."""
     from .. import aero
 
+    if args.no_aero and (args.hysteresis or args.falling_table is not None or args.aero_table is not None):
+        given = [f for f, v in (("--hysteresis", args.hysteresis), ("--falling-table", args.falling_table),
+                                ("--aero-table", args.aero_table)) if v]  # fmt: skip
+        raise InputError(
+            f"--no-aero with {', '.join(given)}: a vacuum flight has no aerodynamics; give one or the other"
+        )
+    if args.falling_table is not None and not args.hysteresis:
+        raise InputError(
+            f"--falling-table = {args.falling_table}: the falling branch is read only with --hysteresis; add it or drop the table"
+        )
     return aero.default_model(
         method=args.interp,
         hysteresis=bool(args.hysteresis),
@@ -415,6 +430,20 @@ def start_distributed(args) -> None:
 
 
 # ----------------------------------------------------------------------------- outputs
+
+
+#: Flags that name input files (the argparse destination of each), for the outputs' check.
+INPUT_FLAGS = {
+    "--aero-table": "aero_table",
+    "--falling-table": "falling_table",
+    "--from": "from_file",
+    "--front": "front",
+}
+
+
+def input_files(args) -> list[tuple[str, Path | None]]:
+    """``(flag, path)`` of every input file the command line names (:class:`~discus_jax.cli.outputs.Outputs`)."""
+    return [(flag, getattr(args, dest, None)) for flag, dest in INPUT_FLAGS.items()]
 
 
 def add_output_flags(p: argparse.ArgumentParser, *, json: str | None = None, plot: str | None = None, out=None):

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import sys
 from pathlib import Path
 
 from .. import defaults
@@ -97,6 +98,7 @@ def _config_from_args(args):
 
 def run(args) -> int:
     from ..optimization.checkpoint import has_checkpoint, prepare_out_dir, read_run_config
+    from ..optimization.outputs import version_change
     from ..optimization.runner import planned_trajectories, run_optimization
 
     if args.resume is not None and args.out is not None:
@@ -139,6 +141,13 @@ def run(args) -> int:
             cfg = dataclasses.replace(cfg, checkpoint_every=int(args.checkpoint_every))
         if "--final-samples" in given:  # only the re-evaluation after the search: may change on resume
             cfg = dataclasses.replace(cfg, final_samples=int(args.final_samples)).validate()
+        changed = version_change(out)
+        if changed and lead:
+            print(
+                f"discus-jax optimize: warning: {out} was started with {changed}; resuming with the installed "
+                "versions (the front may differ from an uninterrupted run's; run.json records both)",
+                file=sys.stderr,
+            )
         say(
             f"resuming {out} ({cfg.algorithm}, pop {cfg.pop}, {cfg.generations} generations, n = {cfg.mc_samples})"
             + ("" if from_checkpoint else ": no checkpoint was written yet, starting at generation 0")
@@ -172,7 +181,10 @@ def run(args) -> int:
             )
         )
         say("  " + ", ".join(f"{k} {v:.4g}" for k, v in d.items()))
-    say(f"files: {out / 'pareto.csv'}, history.csv, run.json, pareto.png, sweet_spot.json")
+    written = ["pareto.csv", "history.csv", "run.json"] + (["pareto.png", "sweet_spot.json"] if sweet else [])
+    say(f"files: {out / written[0]}, " + ", ".join(written[1:]))
+    if not sweet:
+        say("the final front is empty (no feasible member): no sweet_spot.json or pareto.png")
     return 0
 
 

@@ -5,7 +5,9 @@ not a folder, a figure's format is known) and reserves it with a hidden temporar
 file next to it, which also proves the folder writable. The command writes into the
 temporary paths; :meth:`Outputs.commit` renames them onto their targets at the end.
 On any error (or when the command never commits) the temporary files are removed,
-so a failed command leaves the folders as they were.
+so a failed command leaves the folders as they were. An output never replaces one of the
+command's input files (compared as files, hard links and symbolic links included), nor
+anything that is not a regular file (a device, a pipe, a socket).
 """
 
 from __future__ import annotations
@@ -18,7 +20,7 @@ from typing import NamedTuple
 
 from ..variables import InputError
 
-__all__ = ["number_or_none", "Output", "Outputs", "check_new_folder", "FIGURE_FORMATS"]
+__all__ = ["FIGURE_FORMATS", "Output", "Outputs", "check_new_folder", "check_not_input", "number_or_none", "same_file"]
 
 #: Figure formats matplotlib's Agg backend writes (``--plot`` suffixes; none means ``.png``).
 FIGURE_FORMATS = ("png", "pdf", "svg", "svgz", "eps", "ps", "jpg", "jpeg", "tif", "tiff", "webp")
@@ -68,11 +70,33 @@ def check_new_folder(flag: str, path: Path) -> Path:
     return path
 
 
-class Outputs:
-    """The output files of one command (use as a context manager)."""
+def same_file(a: Path, b: Path) -> bool:
+    """``a`` and ``b`` name one existing file (the same inode: a link, a symbolic link or another spelling)."""
+    try:
+        return os.path.samefile(a, b)
+    except OSError:
+        return False
 
-    def __init__(self):
+
+def check_not_input(flag: str, given: Path, target: Path, inputs) -> None:
+    """InputError when ``target`` is one of ``inputs`` (``(flag, path)`` pairs) or not a regular file."""
+    for in_flag, path in inputs:
+        if path is not None and same_file(target, Path(path)):
+            raise InputError(
+                f"{flag} = {given}: is the input {in_flag} = {path}; an output never replaces an input "
+                "(give another file name)"
+            )
+    if target.exists() and not target.is_file():
+        raise InputError(f"{flag} = {given}: is not a regular file (a device, pipe or socket); give a file name")
+
+
+class Outputs:
+    """The output files of one command (use as a context manager). ``inputs``: the command's input
+    files as ``(flag, path)`` pairs (None paths skipped), which no output may replace."""
+
+    def __init__(self, inputs=()):
         self._reserved: list[Output] = []
+        self._inputs = [(f, Path(p)) for f, p in inputs if p is not None]
 
     def __enter__(self) -> Outputs:
         return self
@@ -101,6 +125,7 @@ class Outputs:
                 raise InputError(f"{flag} = {given}: {target} is a folder; give a file name")
         folder = target.absolute().parent
         _check_folder(flag, given, folder)
+        check_not_input(flag, given, target, self._inputs)
         for r in self._reserved:
             if r.path.absolute() == target.absolute():
                 raise InputError(f"{flag} = {given}: the same file as {r.flag}")

@@ -173,7 +173,7 @@ def out_files(args, names):
     made = not out.exists()
     out.mkdir(exist_ok=True)
     try:
-        with Outputs() as outs:
+        with Outputs(F.input_files(args)) as outs:
             yield outs, [outs.file("--out", out / n, figure=n.endswith(".png")) for n in names]
     except BaseException:
         if made:

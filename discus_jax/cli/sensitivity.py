@@ -54,7 +54,7 @@ def run(args) -> int:
     if int(args.oat_samples) < 2:
         raise InputError(f"--oat-samples = {args.oat_samples}: valid range is [2, inf)")
     model = F.aero_from_args(args)
-    with Outputs() as outs:
+    with Outputs(F.input_files(args)) as outs:
         plot = outs.file("--plot", args.plot, figure=True)
         code = _run(args, x, cond, integ, model, plot)
         outs.commit()

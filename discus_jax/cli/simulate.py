@@ -72,7 +72,7 @@ def run(args) -> int:
     cond = F.conditions_from_args(args)
     integ = F.integrator_from_args(args)
     model = F.aero_from_args(args)
-    with Outputs() as outputs:
+    with Outputs(F.input_files(args)) as outputs:
         plot = outputs.file("--plot", args.plot, figure=True)
 
         import jax

@@ -166,7 +166,7 @@ def run(args) -> int:
     sim = make_batch_simulator(cond, model, dtype=dtype, backend=backend, **integ.kwargs)
     lead = jax.process_index() == 0  # every process computes; process 0 reports and writes
 
-    with Outputs() as outputs:
+    with Outputs(F.input_files(args)) as outputs:
         out = outputs.file("--out", args.out) if lead else None
         plot = outputs.file("--plot", args.plot, figure=True) if lead else None
         progress = Progress("sweep", "throws")

@@ -243,8 +243,35 @@ def load_checkpoint(out: Path, template, algorithm=None):
             )
         leaves.append(jnp.asarray(a, dtype=t.dtype))
     state = jax.tree_util.tree_unflatten(treedef, leaves)
-    history = [list(r) for r in np.asarray(arrays["history"], dtype=float)]
-    return state, int(arrays["generation"]), history, float(arrays["wall"])
+    gen, history, wall = _checked_contents(out, path, state, arrays)
+    return state, gen, history, wall
+
+
+def _checked_contents(out: Path, path: Path, state, arrays: dict):
+    """``(generation, history, wall)`` of a checkpoint whose contents make sense: a whole generation
+    >= 0 that the state and the history agree on, finite designs, objectives that are numbers (a
+    failed evaluation is stored sanitized, never as NaN). :class:`CheckpointError` otherwise."""
+
+    def bad(what: str):
+        return CheckpointError(f"--resume {out}: {path} holds {what}; " + _recovery(out))
+
+    g = np.asarray(arrays["generation"])
+    if g.shape != () or not np.issubdtype(g.dtype, np.integer) or int(g) < 0:
+        raise bad(f"generation {g.tolist()!r} (expected a whole number >= 0)")
+    gen = int(g)
+    history = np.asarray(arrays["history"], dtype=float)
+    if history.ndim != 2 or len(history) != gen + 1 or not np.isfinite(history[:, [0, 5]]).all():
+        raise bad(f"a history of {len(history)} rows for generation {gen}")
+    wall = float(np.asarray(arrays["wall"]))
+    pop = getattr(state, "population", None)
+    if pop is not None:
+        if int(np.asarray(state.generation)) != gen:
+            raise bad(f"a state of generation {int(np.asarray(state.generation))} under generation {gen}")
+        if not np.isfinite(np.asarray(pop.X)).all():
+            raise bad("designs that are not finite numbers")
+        if np.isnan(np.asarray(pop.F)).any() or np.isnan(np.asarray(pop.cv)).any():
+            raise bad("objectives or constraint violations that are NaN")
+    return gen, [list(r) for r in history], wall
 
 
 def prepare_out_dir(out: Path) -> Path:
@@ -269,6 +296,11 @@ def read_run_config(out: Path):
     path = Path(out) / RUN_JSON
     try:
         d = json.loads(path.read_text())
-        return OptimizeConfig.from_json(d["config"])
-    except (OSError, ValueError, KeyError, TypeError) as e:
-        raise InputError(f"--resume {out}: not a discus-jax run folder (cannot read {path}: {e})") from None
+        cfg = d["config"]
+    except (OSError, ValueError, KeyError, TypeError, RecursionError) as e:
+        why = "nested too deeply" if isinstance(e, RecursionError) else f"{type(e).__name__}: {e}"
+        raise InputError(f"--resume {out}: not a discus-jax run folder (cannot read {path}: {why})") from None
+    try:
+        return OptimizeConfig.from_json(cfg).validate()
+    except (ValueError, TypeError) as e:
+        raise InputError(f"--resume {out}: {path} holds a configuration that cannot run: {e}") from None

@@ -167,9 +167,13 @@ class OptimizeConfig:
 
     @classmethod
     def from_json(cls, d: dict) -> OptimizeConfig:
+        """The configuration stored in ``run.json``'s ``"config"`` (also the flat layout of earlier
+        run folders); ``ValueError`` naming the field for a value of the wrong type."""
+        if not isinstance(d, dict):
+            raise ValueError(f"config: expected a JSON object, got {type(d).__name__}")
         d = dict(d)
-        cond = dict(d.pop("conditions", {}))
-        aero = dict(d.pop("aero", {}))
+        cond = dict(_typed("conditions", d.pop("conditions", {}), dict))
+        aero = dict(_typed("aero", d.pop("aero", {}), dict))
         for k in _FLAT_CONDITIONS:
             if k in d:
                 cond[k] = d.pop(k)
@@ -180,8 +184,75 @@ class OptimizeConfig:
             aero["enabled"] = not d.pop("no_aero")
         for k in ("release", "wind"):
             if k in cond:
-                cond[k] = tuple(float(v) for v in cond[k])
+                v = cond[k]
+                if not (isinstance(v, list) and len(v) == 3 and all(_is_number(c) for c in v)):
+                    raise ValueError(f"conditions.{k} = {v!r}: expected a list of three numbers")
+                cond[k] = tuple(float(c) for c in v)
         if cond.get("i_l", 0.0) is None:
             del cond["i_l"]  # NaN: derived from the design (the default object, so configs compare equal)
-        known = {f.name for f in dataclasses.fields(cls)}
-        return cls(conditions=Conditions(**cond), aero=AeroSpec(**aero), **{k: v for k, v in d.items() if k in known})
+        fields = {f.name: f for f in dataclasses.fields(cls)}
+        kw = {k: _typed(k, v, _FIELD_TYPES[k]) for k, v in d.items() if k in fields and k in _FIELD_TYPES}
+        for k, v in cond.items():
+            if k in _CONDITION_TYPES:
+                cond[k] = _typed(f"conditions.{k}", v, _CONDITION_TYPES[k])
+        for k, v in aero.items():
+            if k in _AERO_TYPES:
+                aero[k] = _typed(f"aero.{k}", v, _AERO_TYPES[k])
+        try:
+            return cls(conditions=Conditions(**cond), aero=AeroSpec(**aero), **kw)
+        except TypeError as e:  # an unknown key in conditions or aero
+            raise ValueError(f"config: {e}") from None
+
+
+#: The JSON types of the stored fields (``bool`` is not an ``int`` here, nor an ``int`` a ``str``).
+_FIELD_TYPES: dict[str, tuple] = {
+    "algorithm": (str,),
+    "pop": (int,),
+    "generations": (int,),
+    "mc_samples": (int,),
+    "sampler": (str,),
+    "crn": (bool,),
+    "seed": (int,),
+    "cmaes_k": (int,),
+    "formulation": (str,),
+    "dt": (float, int, str, type(None)),
+    "t_max": (float, int),
+    "backend": (str,),
+    "checkpoint_every": (int,),
+    "final_samples": (int,),
+    "resample_survivors": (bool,),
+}
+_CONDITION_TYPES: dict[str, tuple] = {
+    "speed": (float, int),
+    "release": (tuple,),
+    "rho": (float, int),
+    "g": (float, int),
+    "wind": (tuple,),
+    "sector_deg": (float, int),
+    "i_l": (float, int),
+}
+_AERO_TYPES: dict[str, tuple] = {
+    "method": (str,),
+    "hysteresis": (bool,),
+    "enabled": (bool,),
+    "table": (str, type(None)),
+    "falling": (str, type(None)),
+}
+
+
+def _is_number(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+def _typed(name: str, value, types: tuple):
+    """``value`` if it has one of ``types`` (a JSON bool is not a number), else ``ValueError`` naming it."""
+    if isinstance(value, bool) and bool not in types:
+        ok = False
+    else:
+        ok = isinstance(value, types)
+    if not ok:
+        names = " or ".join("null" if t is type(None) else {"str": "a string", "int": "an integer",
+                            "float": "a number", "bool": "true or false", "dict": "an object",
+                            "tuple": "a list"}.get(t.__name__, t.__name__) for t in types)  # fmt: skip
+        raise ValueError(f"{name} = {value!r}: expected {names}")
+    return value

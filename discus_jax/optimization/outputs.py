@@ -27,7 +27,16 @@ from ..provenance import device_info, versions
 from ..variables import VARIABLES, as_dict
 from .checkpoint import RUN_JSON, atomic_write_text
 
-__all__ = ["HISTORY_COLUMNS", "PARETO_COLUMNS", "VARIABLE_COLUMNS", "read_pareto", "write_outputs", "write_run_json"]
+__all__ = [
+    "HISTORY_COLUMNS",
+    "PARETO_COLUMNS",
+    "VARIABLE_COLUMNS",
+    "read_pareto",
+    "record_resume",
+    "version_change",
+    "write_outputs",
+    "write_run_json",
+]
 
 HISTORY_COLUMNS = (
     "generation",
@@ -71,6 +80,29 @@ def read_pareto(run_dir: Path) -> dict[str, np.ndarray]:
     cols = {k: np.array([float(r[k]) for r in rows]) for k in rows[0]} if rows else {}
     cols["X"] = np.stack([cols[c] for c in VARIABLE_COLUMNS], axis=1) if rows else np.zeros((0, len(VARIABLES)))
     return cols
+
+
+def version_change(out: Path) -> str | None:
+    """The stored versions of ``out/run.json`` that differ from the installed ones, in words (None: same)."""
+    try:
+        stored = json.loads((Path(out) / RUN_JSON).read_text()).get("versions", {})
+    except (OSError, ValueError, AttributeError):
+        return None
+    now = versions()
+    diff = [
+        f"{k} {stored.get(k)} (now {now.get(k)})"
+        for k in now
+        if isinstance(stored, dict) and stored.get(k) != now.get(k)
+    ]
+    return ", ".join(diff) or None
+
+
+def record_resume(out: Path) -> None:
+    """Append the time and the installed versions to ``run.json``'s ``"resumed"`` list."""
+    path = Path(out) / RUN_JSON
+    meta = json.loads(path.read_text())
+    meta.setdefault("resumed", []).append({"at": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "versions": versions()})
+    atomic_write_text(path, json.dumps(meta, indent=2) + "\n")
 
 
 def write_run_json(out: Path, cfg):

@@ -367,6 +367,8 @@ def run_optimization(
         gen = 0
         if lead:
             checkpoint.save_checkpoint(out, state, 0, history, wall0, len(HISTORY_COLUMNS))
+    if resume and lead:  # the checkpoint was read (or there was none): the resume is on record
+        outputs.record_resume(out)
 
     def after_generation(state, g, wall):
         if lead and (g % int(cfg.checkpoint_every) == 0 or g == int(cfg.generations)):

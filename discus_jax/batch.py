@@ -39,7 +39,7 @@ from . import sharding
 from .defaults import BATCH_DTYPE, CHUNK
 from .flight import Flight
 from .solvers import DEFAULT_SOLVER, Solver
-from .throw import DEFAULT_T_MAX, check_t_max, default_aero
+from .throw import DEFAULT_T_MAX, check_steps, check_t_max, default_aero
 from .variables import Conditions
 
 __all__ = [
@@ -306,6 +306,7 @@ def make_batch_simulator(
     if aero is None:
         aero = default_aero()
     solver = (DEFAULT_SOLVER if solver is None else solver).check()
+    check_steps(solver, t_max)
     dtype = np.dtype(dtype)
     chosen = backend.resolve(aero, solver, dtype)
     run = chosen.compile(lambda xb: chosen.flights(xb, conditions, aero, solver=solver, t_max=t_max))

@@ -21,6 +21,7 @@ __all__ = [
     "COMMAND_PRECISION",
     "FINAL_SAMPLES",
     "FRESH_SAMPLES",
+    "MAX_STEPS",
     "MC_SAMPLES",
     "OAT_SAMPLES",
     "REFINE_DT",
@@ -37,6 +38,9 @@ T_MAX = 12.0
 #: Batch precision of :func:`~discus_jax.batch.make_batch_simulator` and the robust evaluator
 #: (the optimizer's, 17.9 M throws in the seed's study); a name NumPy and JAX both read.
 BATCH_DTYPE = "float32"
+#: The most steps a throw may take (``t_max`` over the smallest step): a step below ``t_max / MAX_STEPS``
+#: (6 µs for 12 s) is refused; it resolves nothing a 0.3 ms step does not and would run for minutes.
+MAX_STEPS = 2_000_000
 #: Throws per vmapped chunk on one XLA device (fits the CPU caches; larger on GPUs).
 CHUNK = 256
 

@@ -33,7 +33,7 @@ from jaxtyping import Array, Bool, Float, Int
 
 from . import aero as _aero
 from .contact import hermite_ground_contact
-from .defaults import T_MAX
+from .defaults import MAX_STEPS, T_MAX
 from .dynamics import FlightParams, InertialState, flight_params
 from .flight import Flight, Trajectory, landing_outputs
 from .solvers import DEFAULT_SOLVER, Solver
@@ -47,6 +47,7 @@ __all__ = [
     "Carry",
     "ThrowProgram",
     "default_aero",
+    "check_steps",
     "check_t_max",
     "throw_inputs",
     "throw_program",
@@ -129,6 +130,17 @@ def check_t_max(t_max) -> None:
         raise ValueError(f"t_max = {t_max!r} s: valid range is (0, 120] s")
 
 
+def check_steps(solver: Solver, t_max: float) -> None:
+    """Raise ``ValueError`` when the solver's smallest step takes more than
+    :data:`~discus_jax.defaults.MAX_STEPS` steps to reach ``t_max``."""
+    n = solver.max_steps(t_max)
+    if n > MAX_STEPS:
+        raise ValueError(
+            f"{n:,} steps to t_max = {t_max:g} s: valid are at most {MAX_STEPS:,} "
+            f"(a step of at least {t_max / MAX_STEPS:.2g} s)"
+        )
+
+
 def throw_inputs(
     x, conditions: Conditions, aero: _aero.AeroModel, *, without_hysteresis: str | None = None
 ) -> tuple[Float[Array, "14"], Float[Array, "14"], FlightParams]:
@@ -161,6 +173,7 @@ def throw_program(
         aero = default_aero()
     solver = (DEFAULT_SOLVER if solver is None else solver).check()
     check_t_max(t_max)
+    check_steps(solver, t_max)
     x, x_si, params = throw_inputs(x, conditions, aero)
     dtype = x.dtype
     hysteresis = aero.enabled and aero.hysteresis

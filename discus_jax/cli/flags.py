@@ -37,7 +37,7 @@ from .. import variables as V
 from ..aero import DEFAULT_INTERPOLANT, INTERPOLANTS, interpolant_name
 from ..batch import BACKENDS, Backend, backend_from_name
 from ..solvers import FORMULATIONS, BodyRK4, Solver, solver_from_spec
-from ..throw import DEFAULT_T_MAX, check_t_max
+from ..throw import DEFAULT_T_MAX, check_steps, check_t_max
 from ..variables import InputError
 from .designs import design_from_file, designs_from_csv
 
@@ -353,6 +353,8 @@ def integrator_from_args(args) -> Integrator:
         solver = solver_from_spec(args.formulation, args.dt)
     with library_error("--t-max", _fmt(args.t_max)):
         check_t_max(args.t_max)
+    with library_error("--dt", _fmt(args.dt)):
+        check_steps(solver, float(args.t_max))
     dt = args.dt if args.dt is not None else ("auto" if args.formulation == "inertial" else BodyRK4().dt)
     return Integrator(solver, float(args.t_max), args.formulation, dt)
 

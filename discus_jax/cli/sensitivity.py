@@ -65,10 +65,20 @@ def _run(args, x, cond, integ, model, plot) -> int:
     import jax
 
     from .. import sensitivities as S
+    from .simulate import not_resolved_error
 
+    sim = F.batch_simulator(integ, cond, model)
+    nominal = sim(x[None])
+    if not bool(np.asarray(nominal.resolved)[0]):
+        raise not_resolved_error()
+    if not bool(np.asarray(nominal.landed)[0]):
+        raise InputError(
+            f"the throw does not land within --t-max = {integ.t_max:g} s: it has no distance to be sensitive; "
+            "give a longer --t-max"
+        )
     s = S.sensitivity(
         x,
-        F.batch_simulator(integ, cond, model),
+        sim,
         cond,
         model,
         key=jax.random.key(int(args.seed)),

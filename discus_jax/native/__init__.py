@@ -43,7 +43,7 @@ from ..dynamics import InertialState, inertial_derivative, inertial_initial_stat
 from ..flight import Flight, landing_outputs
 from ..solvers import DEFAULT_SOLVER, InertialLawsonRK4, Solver
 from ..step_rule import vacuum_flight_time
-from ..throw import DEFAULT_T_MAX, check_t_max, default_aero, throw_inputs
+from ..throw import DEFAULT_T_MAX, check_steps, check_t_max, default_aero, throw_inputs
 from ..variables import Conditions
 from . import build
 from .build import NativeUnavailable
@@ -277,6 +277,7 @@ def native_flight(
     assert isinstance(solver, InertialLawsonRK4)  # unsupported_reason refuses any other
     build.load(_precision(x.dtype))  # fail here, outside the callback, if it cannot be built
     check_t_max(t_max)
+    check_steps(solver, t_max)
     y0, prm, maxs, curves, cost, alpha0, resolved = jax.vmap(
         lambda xi: _throw_arrays(xi, conditions, aero, solver, t_max)
     )(x)

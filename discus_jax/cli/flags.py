@@ -46,6 +46,7 @@ __all__ = [
     "whole",
     "seed",
     "step",
+    "path",
     "FORMULATIONS",
     "add_design_flags",
     "given_flags",
@@ -103,6 +104,13 @@ def seed(s: str) -> int:
     return v
 
 
+def path(s: str) -> Path:
+    """A file or folder flag: a non-empty path (argparse's ``Path("")`` would be the current folder)."""
+    if not s.strip():
+        raise argparse.ArgumentTypeError("an empty path; give a file or folder name")
+    return Path(s)
+
+
 def step(s: str):
     """``--dt``: a step [s] or ``auto``."""
     return "auto" if s.strip().lower() == "auto" else number(s)
@@ -143,7 +151,7 @@ def add_design_flags(p: argparse.ArgumentParser, defaults=V.SWEET_SPOT, *, sourc
         p.add_argument(
             "--from",
             dest="from_file",
-            type=Path,
+            type=path,
             default=None,
             metavar="FILE",
             help="read the design from sweet_spot.json, a flat JSON object of the 14 variables, or pareto.csv "
@@ -243,7 +251,7 @@ def add_aero_flags(p: argparse.ArgumentParser, *, model_options: bool = True):
     a = p.add_argument_group("aerodynamics")
     a.add_argument(
         "--aero-table",
-        type=Path,
+        type=path,
         default=None,
         metavar="PATH",
         help="coefficient CSV (d_fca_mm,r_mr_mm,thk_mm,w_mm,aoa_deg,cd,cl,cm); default aero_data/seo2014_model.csv",
@@ -265,7 +273,7 @@ def add_aero_flags(p: argparse.ArgumentParser, *, model_options: bool = True):
         return
     a.add_argument(
         "--falling-table",
-        type=Path,
+        type=path,
         default=None,
         metavar="PATH",
         help="falling-AoA branch CSV for --hysteresis with a user table",
@@ -458,6 +466,6 @@ def add_output_flags(p: argparse.ArgumentParser, *, json: str | None = None, plo
     if json is not None:
         g.add_argument("--json", action="store_true", help=json)
     if plot is not None:
-        g.add_argument("--plot", type=Path, default=None, metavar="PNG", help=plot)
+        g.add_argument("--plot", type=path, default=None, metavar="PNG", help=plot)
     if out is not None:
-        g.add_argument("--out", type=Path, default=None, metavar=out[0], help=out[1])
+        g.add_argument("--out", type=path, default=None, metavar=out[0], help=out[1])

@@ -214,7 +214,7 @@ def register(sub):
     p.add_argument("--seed", type=F.seed, default=0)
     p.add_argument("--cmaes-k", type=F.whole, default=10, help="number of weight vectors / CMA-ES instances")
     F.add_output_flags(p, out=("DIR", "new folder for the run's files"))
-    p.add_argument("--resume", type=Path, default=None, metavar="DIR", help="continue the run in DIR")
+    p.add_argument("--resume", type=F.path, default=None, metavar="DIR", help="continue the run in DIR")
     p.add_argument("--checkpoint-every", type=F.whole, default=5, metavar="G", help="checkpoint every G generations")
     p.add_argument(
         "--final-samples",

@@ -74,7 +74,7 @@ def register(sub):
     F.add_design_flags(p, source=True)
     p.add_argument(
         "--front",
-        type=Path,
+        type=F.path,
         default=None,
         metavar="CSV",
         help="polish every member of this pareto.csv (instead of one design) for its own weighted objective",

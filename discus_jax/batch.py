@@ -23,6 +23,7 @@ from __future__ import annotations
 import abc
 import dataclasses
 import functools
+import time
 import warnings
 from collections.abc import Callable, Sequence
 from typing import Any, ClassVar
@@ -254,28 +255,34 @@ class BatchSimulator:
     def __call__(self, x) -> Flight:
         return self.fn(x)
 
-    def in_chunks(self, x, rows: int = 32768, progress: Callable[[int, int], None] | None = None) -> Flight:
-        """The flights of ``x: float[B, 14]`` as NumPy arrays, ``rows`` throws per call (the last call
-        padded with copies of its first row, so one compiled shape serves all): a long batch shows
-        its progress (``progress(done, total)`` after each call) and a Ctrl-C ends it after the
-        call in flight."""
+    def in_chunks(self, x, *, seconds: float = 1.0, progress: Callable[[int, int], None] | None = None) -> Flight:
+        """The flights of ``x: float[B, 14]`` as NumPy arrays, in calls of about ``seconds`` each: a
+        long batch shows its progress (``progress(done, total)`` after each call) and a Ctrl-C ends
+        it after the call in flight. The first call takes 8,192 throws; the others a power of two
+        sized from its rate (so at most two compiled shapes; a short last call is padded with
+        copies of its first row)."""
         x = np.asarray(x)
-        b = len(x)
+        b, rows = len(x), 8192
         if b <= rows:
             out = jax.tree_util.tree_map(np.asarray, self(x)._replace(trajectory=None))
             if progress is not None:
                 progress(b, b)
             return out
-        parts = []
-        for s in range(0, b, rows):
+        parts, s = [], 0
+        while s < b:
+            t0 = time.perf_counter()
             xs = x[s : s + rows]
-            pad = rows - len(xs)
-            if pad:
-                xs = np.concatenate([xs, np.repeat(xs[:1], pad, axis=0)])
+            n = len(xs)
+            if n < rows:
+                xs = np.concatenate([xs, np.repeat(xs[:1], rows - n, axis=0)])
             fl = jax.tree_util.tree_map(np.asarray, self(xs)._replace(trajectory=None))
-            parts.append(jax.tree_util.tree_map(lambda a, k=rows - pad: a[:k], fl))
+            parts.append(jax.tree_util.tree_map(lambda a, k=n: a[:k], fl))
+            s += n
             if progress is not None:
-                progress(min(s + rows, b), b)
+                progress(s, b)
+            if len(parts) == 2:  # the second call's rate (the first one compiled) sizes the rest
+                rate = rows / max(time.perf_counter() - t0, 1e-9)
+                rows = int(2 ** np.clip(np.round(np.log2(max(rate * seconds, 1.0))), 13, 20))
         return jax.tree_util.tree_map(lambda *a: np.concatenate(a), *parts)
 
 

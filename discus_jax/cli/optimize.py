@@ -155,6 +155,7 @@ def run(args) -> int:
         _, history, sweet = run_optimization(cfg, out, resume=True, progress=None if quiet else print)
     else:
         cfg = _config_from_args(args).validate()
+        check_run_memory(cfg)
         F.aero_from_args(args)  # a bad table is refused before the folder is made
         out = check_new_folder("--out", Path(str(args.out)))  # given: checked above
         if lead:
@@ -186,6 +187,23 @@ def run(args) -> int:
     if not sweet:
         say("the final front is empty (no feasible member): no sweet_spot.json or pareto.png")
     return 0
+
+
+def check_run_memory(cfg) -> None:
+    """Refuse a run whose largest call (a generation's population and its perturbations, or a batch of
+    the final re-evaluation) does not fit in memory (:func:`discus_jax.resources.check_memory`)."""
+    from ..optimization.runner import FINAL_BATCH
+    from ..resources import check_memory, throw_bytes
+
+    per = throw_bytes("float32")
+    search = int(cfg.pop) * (1 + int(cfg.mc_samples))
+    check_memory(
+        search * per,
+        f"--pop = {cfg.pop} with --mc-samples = {cfg.mc_samples} ({search:,} throws per call)",
+        "give a smaller --pop or --mc-samples",
+    )
+    final = FINAL_BATCH * (1 + int(cfg.final_samples))
+    check_memory(final * per, f"--final-samples = {cfg.final_samples} ({final:,} throws per call)", "give fewer")
 
 
 def register(sub):

@@ -158,6 +158,24 @@ def fresh_samples_from_args(args) -> int:
     return int(args.fresh_samples)
 
 
+def check_refine_memory(cfg, n_fresh: int, members: int = 1) -> None:
+    """Refuse sizes whose gradient (every SAA throw's steps kept for the backward pass) or fresh
+    evaluation does not fit in memory (:func:`discus_jax.resources.check_memory`)."""
+    import math
+
+    from ..resources import STEP_BYTES, check_memory, throw_bytes
+
+    steps = math.ceil(cfg.t_max / cfg.dt)
+    saa = members * ((1 + cfg.mc_samples) if cfg.objective.uses_samples else 1)
+    check_memory(
+        saa * steps * STEP_BYTES,
+        f"--mc-samples = {cfg.mc_samples} ({saa:,} throws of {steps:,} steps, --refine-t-max / --refine-dt)",
+        "give a smaller --mc-samples (or a larger --refine-dt)",
+    )
+    fresh = 2 * members * (1 + n_fresh)
+    check_memory(fresh * throw_bytes("float64"), f"--fresh-samples = {n_fresh} ({fresh:,} throws)", "give fewer")
+
+
 def fixed_from_args(args):
 
     fixed = R.fixed_mask(args.fix or ())
@@ -220,6 +238,7 @@ def run(args) -> int:
     integ = F.integrator_from_args(args)
     cfg = config_from_args(args)
     n_fresh = fresh_samples_from_args(args)
+    check_refine_memory(cfg, n_fresh)
     fixed = fixed_from_args(args)
     R.GA_BOX.check(x0, fixed)
     check_new_folder("--out", Path(args.out))

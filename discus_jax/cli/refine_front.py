@@ -23,6 +23,7 @@ from ..variables import InputError
 from . import flags as F
 from .outputs import check_new_folder, number_or_none
 from .refine import (
+    check_refine_memory,
     config_from_args,
     estimate_doc,
     fixed_from_args,
@@ -63,6 +64,7 @@ def run_polish(args) -> int:
     if not isinstance(cfg.optimizer, R.Adam):
         raise InputError(f"--optimizer {cfg.optimizer.name}: --front polishes with adam (one step for all members)")
     n_fresh = fresh_samples_from_args(args)
+    check_refine_memory(cfg, n_fresh, members=len(X))
     fixed = fixed_from_args(args)
     for j, x in enumerate(X):
         try:

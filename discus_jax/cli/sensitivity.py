@@ -53,6 +53,14 @@ def run(args) -> int:
         raise InputError(f"--mc-samples = {args.mc_samples}: valid range is [2, inf)")
     if int(args.oat_samples) < 2:
         raise InputError(f"--oat-samples = {args.oat_samples}: valid range is [2, inf)")
+    from ..resources import check_memory, throw_bytes
+
+    throws = max(1 + int(args.mc_samples), V.N_VARS * int(args.oat_samples))
+    check_memory(
+        throws * throw_bytes("float64"),
+        f"--mc-samples = {args.mc_samples} / --oat-samples = {args.oat_samples} ({throws:,} throws in one call)",
+        "give smaller sample counts",
+    )
     model = F.aero_from_args(args)
     with Outputs(F.input_files(args)) as outs:
         plot = outs.file("--plot", args.plot, figure=True)

@@ -149,6 +149,13 @@ def run(args) -> int:
     V.validate_design(X, flags=True)
     if args.plot is not None and len(grids) != 2:
         raise InputError("--plot draws a heatmap of a two-variable --grid; give exactly two --grid flags")
+    from ..resources import check_memory
+
+    check_memory(
+        len(X) * (V.N_VARS + len(_FIELDS) + 8) * 8 + (1 << 20) * 3200,
+        f"{len(X):,} throws (their designs and results)",
+        "give a smaller --grid or --random",
+    )
     model = F.aero_from_args(args)
 
     import jax

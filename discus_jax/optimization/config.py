@@ -172,8 +172,8 @@ class OptimizeConfig:
         if not isinstance(d, dict):
             raise ValueError(f"config: expected a JSON object, got {type(d).__name__}")
         d = dict(d)
-        cond = dict(_typed("conditions", d.pop("conditions", {}), dict))
-        aero = dict(_typed("aero", d.pop("aero", {}), dict))
+        cond = dict(_typed("conditions", d.pop("conditions", {}), (dict,)))
+        aero = dict(_typed("aero", d.pop("aero", {}), (dict,)))
         for k in _FLAT_CONDITIONS:
             if k in d:
                 cond[k] = d.pop(k)

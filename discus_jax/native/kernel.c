@@ -37,6 +37,7 @@
  * Compiled with DISCUS_DOUBLE for float64 (libm atan2/sin), without for float32
  * (vectorizable atan and sin polynomials, about 1 ulp).
  */
+#include <float.h>
 #include <math.h>
 #include <pthread.h>
 #include <stdint.h>
@@ -131,7 +132,10 @@ typedef struct {
     const int32_t *maxs;   /* [n] step bound */
     const real *curves;    /* [n, TS]: [branch][values, d2][A][3] */
     const real *grid;      /* [A] AoA nodes (deg), ascending */
-    int A, ts, nv, uniform;
+    const real *gpad;      /* [A + CELL_NODES] the nodes, then +inf (non-uniform grids) */
+    const int32_t *cbase;  /* [ncell] nodes in the cells before each cell (non-uniform grids) */
+    real cscale;           /* cells per degree (non-uniform grids) */
+    int A, ts, nv, uniform, ncell;
     int aero, hyst, spline;
     real rho, g, wx, wy, wz;
     real *out;             /* [n, 5]: landed, x, y, t, max height */
@@ -141,38 +145,91 @@ typedef struct {
 
 enum { P_MASS, P_IL, P_W, P_H, P_STALL, P_REATTACH, NPRM };
 
+/* What a step changes of a lane: position, velocity, angular momentum H, axis n, the Kahan
+ * compensations of the first three, and k1 (the derivative of velocity and H at the state). */
+#define LANE_FIELDS(X)                                                                                             \
+    X(px) X(py) X(pz) X(vx) X(vy) X(vz) X(hx) X(hy) X(hz) X(nx) X(ny) X(nz) X(cpx) X(cpy) X(cpz) X(cvx) X(cvy) X(cvz) \
+    X(chx) X(chy) X(chz) X(dvx) X(dvy) X(dvz) X(dhx) X(dhy) X(dhz)
+#define FIELD_ONE(f) real f;
+#define FIELD_ALL(f) real f[LANES];
 typedef struct {
-    real px[LANES], py[LANES], pz[LANES], vx[LANES], vy[LANES], vz[LANES];
-    real hx[LANES], hy[LANES], hz[LANES], nx[LANES], ny[LANES], nz[LANES];
-    real cpx[LANES], cpy[LANES], cpz[LANES], cvx[LANES], cvy[LANES], cvz[LANES];
-    real chx[LANES], chy[LANES], chz[LANES];
-    real dvx[LANES], dvy[LANES], dvz[LANES], dhx[LANES], dhy[LANES], dhz[LANES]; /* k1 */
-    real ppx[LANES], ppy[LANES], ppz[LANES], pvx[LANES], pvy[LANES], pvz[LANES]; /* previous */
+    LANE_FIELDS(FIELD_ONE)
+} Lane;
+typedef struct {
+    LANE_FIELDS(FIELD_ALL)
+} Lanes;
+#undef FIELD_ONE
+#undef FIELD_ALL
+
+typedef struct {
+    Lanes s;  /* the state */
+    Lanes s0; /* the state at the step's start (with hysteresis all of it, else position and velocity) */
     real zmin[LANES], h[LANES], inv_m[LANES], inv_il[LANES], w[LANES], qs[LANES];
     real stall[LANES], reattach[LANES];
     real aoa[LANES], aoap[LANES], anew[LANES]; /* |AoA| at the last step ends [deg] */
     real frac[LANES];                          /* where |AoA| crosses its threshold in the step */
-    real sv[21][LANES];                        /* a hysteresis step's start: H, n, compensations, k1 */
     int32_t step[LANES], maxs[LANES], sep[LANES], landed[LANES], flip[LANES];
     int64_t idx[LANES];
     real *tab; /* [LANES, ts] */
 } Block;
 
+ALWAYS_INLINE Lane get_lane(const Lanes *S, int j) {
+    Lane L;
+#define GET(f) L.f = S->f[j];
+    LANE_FIELDS(GET)
+#undef GET
+    return L;
+}
+
+ALWAYS_INLINE void put_lane(Lanes *S, int j, const Lane *L) {
+#define PUT(f) S->f[j] = L->f;
+    LANE_FIELDS(PUT)
+#undef PUT
+}
+
+
 /* Loop-invariant view of the lane tables (locals, so the table reads vectorize as gathers). */
 typedef struct {
-    const real *tab;  /* [LANES, ts] */
-    const real *grid; /* [A] */
-    int ts, A, boff;  /* lane stride, nodes, offset of the falling branch */
-    real g0, gl, dg;  /* first and last node, uniform spacing */
+    const real *tab;      /* [LANES, ts] */
+    const real *grid;     /* [A] */
+    const real *gpad;     /* [A + CELL_NODES] */
+    const int32_t *cbase; /* [ncell] */
+    int ts, A, boff;      /* lane stride, nodes, offset of the falling branch */
+    int ncell;            /* cells of the non-uniform grid's index */
+    real g0, gl, dg;      /* first and last node, uniform spacing */
+    real cscale;          /* cells per degree */
 } Tab;
 
 ALWAYS_INLINE Tab tab_view(const Ctx *C, const Block *B) {
-    Tab T = {B->tab, C->grid, C->ts, C->A, C->nv * C->A * 3, C->grid[0], C->grid[C->A - 1], C->grid[1] - C->grid[0]};
+    Tab T = {B->tab,          C->grid,  C->gpad,          C->cbase,           C->ts,
+             C->A,            C->nv * C->A * 3, C->ncell, C->grid[0],         C->grid[C->A - 1],
+             C->grid[1] - C->grid[0], C->cscale};
     return T;
 }
 
+/* The non-uniform grid's index (set up by grid_index): cell(a) = trunc((a - g0) * cscale),
+ * clamped to [0, ncell - 1], is monotone in a; so every node in a cell before a's lies below
+ * a and every node in a later cell above it, and the count of nodes <= a is cbase[cell(a)]
+ * (the nodes in earlier cells) plus the comparisons with the at most CELL_NODES nodes in a's
+ * cell (gpad: +inf past the last node). The count is exactly the linear scan's, with no loop
+ * over the nodes: the lane loops vectorize. */
+#ifndef CELL_NODES
+#define CELL_NODES 2
+#endif
+#define MAX_CELLS (1 << 16)
+
+ALWAYS_INLINE int grid_cell(real a, real g0, real cscale, int ncell) {
+    int c = (int)((a - g0) * cscale);
+    return c < 0 ? 0 : (c > ncell - 1 ? ncell - 1 : c);
+}
+
+/* Grid modes of the lookup: index arithmetic on a uniform grid, the cell index of a non-uniform
+ * one, or (a non-uniform grid too dense for the cell index, see grid_index) the count over all
+ * nodes. The three give the same interval and weights. */
+enum { GRID_CELLS = 0, GRID_UNIFORM = 1, GRID_SCAN = 2 };
+
 /* (CD, CL, CM) at |AoA| = a on lane j's curve (aero._lookup_linear / _lookup_spline). */
-ALWAYS_INLINE void lookup(const Tab T, int j, int sep, real a, real *c3, const int uniform, const int spline,
+ALWAYS_INLINE void lookup(const Tab T, int j, int sep, real a, real *c3, const int grid, const int spline,
                           const int hyst) {
     const int A = T.A;
     /* clamp to the grid; a NaN AoA (a lane whose state has blown up) reads the first node
@@ -180,7 +237,7 @@ ALWAYS_INLINE void lookup(const Tab T, int j, int sep, real a, real *c3, const i
     a = a > T.g0 ? (a < T.gl ? a : T.gl) : T.g0;
     int i;
     real t, hh = 0;
-    if (uniform) {
+    if (grid == GRID_UNIFORM) {
         real s = (a - T.g0) / T.dg;
         i = (int)s;
         i = i > A - 2 ? A - 2 : i;
@@ -188,7 +245,13 @@ ALWAYS_INLINE void lookup(const Tab T, int j, int sep, real a, real *c3, const i
         if (spline) hh = T.grid[i + 1] - T.grid[i];
     } else {
         int cnt = 0;
-        for (int k = 0; k < A; k++) cnt += T.grid[k] <= a;
+        if (grid == GRID_CELLS) {
+            int b = T.cbase[grid_cell(a, T.g0, T.cscale, T.ncell)];
+            cnt = b;
+            for (int r = 0; r < CELL_NODES; r++) cnt += T.gpad[b + r] <= a; /* unrolled: a constant count */
+        } else {
+            for (int k = 0; k < A; k++) cnt += T.grid[k] <= a;
+        }
         i = cnt - 1;
         i = i < 0 ? 0 : (i > A - 2 ? A - 2 : i);
         hh = T.grid[i + 1] - T.grid[i];
@@ -216,7 +279,7 @@ ALWAYS_INLINE void lookup(const Tab T, int j, int sep, real a, real *c3, const i
  * AoA [deg] (alpha_out); with ``update`` the flow state is updated from that AoA first (hysteresis). */
 ALWAYS_INLINE void deriv(const Ctx *C, const Block *B, const Tab T, int j, real vx, real vy, real vz, real sx, real sy, real sz,
                          real nx, real ny, real nz, int *sep, int update, real *dv, real *dh, real *dn,
-                         real *alpha_out, const int aero, const int uniform, const int spline, const int hyst) {
+                         real *alpha_out, const int aero, const int grid, const int spline, const int hyst) {
     real rx = vx - C->wx, ry = vy - C->wy, rz = vz - C->wz;
     real wn = rx * nx + ry * ny + rz * nz;
     real ex = rx - nx * wn, ey = ry - ny * wn, ez = rz - nz * wn;
@@ -230,7 +293,7 @@ ALWAYS_INLINE void deriv(const Ctx *C, const Block *B, const Tab T, int j, real 
             *sep = s ? (a >= B->reattach[j]) : (a > B->stall[j]);
         }
         real c3[3];
-        lookup(T, j, *sep, a, c3, uniform, spline, hyst);
+        lookup(T, j, *sep, a, c3, grid, spline, hyst);
         real sgn = alpha < 0 ? (real)-1 : (real)1;
         real cd = c3[0], cl = c3[1] * sgn, cm = c3[2] * sgn;
         real speed = SQRT((rx * rx + ry * ry + rz * rz) + NORM_EPS2);
@@ -266,16 +329,16 @@ ALWAYS_INLINE void deriv(const Ctx *C, const Block *B, const Tab T, int j, real 
     dn[2] = (sx * ny - sy * nx) * il;
 }
 
-/* One Lawson RK4 advance of lane j over ``h`` with flow state ``sep``, in place, from the lane's
- * state and its k1 (dv, dh: the derivative at the start): solvers.InertialLawsonRK4.advance
+/* One Lawson RK4 advance of lane j's state L over ``h`` with flow state ``sep``, in place, from
+ * the state and its k1 (dv, dh: the derivative at the start): solvers.InertialLawsonRK4.advance
  * (the rotation about the start's H0 over this h) with the Kahan sums carried on. */
-ALWAYS_INLINE void advance_lane(const Ctx *C, Block *B, const Tab T, int j, const real h, int sep, const int aero,
-                                const int uniform, const int spline, const int hyst) {
+ALWAYS_INLINE void advance_lane(const Ctx *C, const Block *B, const Tab T, int j, Lane *L, const real h, int sep,
+                                const int aero, const int grid, const int spline, const int hyst) {
     const real hh = (real)0.5 * h;
-    const real vx = B->vx[j], vy = B->vy[j], vz = B->vz[j];
-    const real Hx = B->hx[j], Hy = B->hy[j], Hz = B->hz[j];
-    const real nx = B->nx[j], ny = B->ny[j], nz = B->nz[j];
-    const real k1v[3] = {B->dvx[j], B->dvy[j], B->dvz[j]}, k1h[3] = {B->dhx[j], B->dhy[j], B->dhz[j]};
+    const real vx = L->vx, vy = L->vy, vz = L->vz;
+    const real Hx = L->hx, Hy = L->hy, Hz = L->hz;
+    const real nx = L->nx, ny = L->ny, nz = L->nz;
+    const real k1v[3] = {L->dvx, L->dvy, L->dvz}, k1h[3] = {L->dhx, L->dhy, L->dhz};
     const real il = B->inv_il[j];
     const real ox = Hx * il, oy = Hy * il, oz = Hz * il;
     const real w2 = ox * ox + oy * oy + oz * oz;
@@ -290,7 +353,7 @@ ALWAYS_INLINE void advance_lane(const Ctx *C, Block *B, const Tab T, int j, cons
         real mx = nx, my = ny, mz = nz;
         rotate(ox, oy, oz, ah, bh, &mx, &my, &mz);
         deriv(C, B, T, j, k2p[0], k2p[1], k2p[2], mhx - Hx, mhy - Hy, mhz - Hz, mx, my, mz, &sep, 0, k2v, k2h, k2n, &adum, aero,
-              uniform, spline, hyst);
+              grid, spline, hyst);
         rotate(ox, oy, oz, -ah, bh, &k2n[0], &k2n[1], &k2n[2]);
     }
     /* k3 at y + h/2 k2 */
@@ -300,7 +363,7 @@ ALWAYS_INLINE void advance_lane(const Ctx *C, Block *B, const Tab T, int j, cons
         real mx = nx + hh * k2n[0], my = ny + hh * k2n[1], mz = nz + hh * k2n[2];
         rotate(ox, oy, oz, ah, bh, &mx, &my, &mz);
         deriv(C, B, T, j, k3p[0], k3p[1], k3p[2], mhx - Hx, mhy - Hy, mhz - Hz, mx, my, mz, &sep, 0, k3v, k3h, k3n, &adum, aero,
-              uniform, spline, hyst);
+              grid, spline, hyst);
         rotate(ox, oy, oz, -ah, bh, &k3n[0], &k3n[1], &k3n[2]);
     }
     /* k4 at y + h k3 */
@@ -310,17 +373,17 @@ ALWAYS_INLINE void advance_lane(const Ctx *C, Block *B, const Tab T, int j, cons
         real mx = nx + h * k3n[0], my = ny + h * k3n[1], mz = nz + h * k3n[2];
         rotate(ox, oy, oz, af, bf, &mx, &my, &mz);
         deriv(C, B, T, j, k4p[0], k4p[1], k4p[2], mhx - Hx, mhy - Hy, mhz - Hz, mx, my, mz, &sep, 0, k4v, k4h, k4n, &adum, aero,
-              uniform, spline, hyst);
+              grid, spline, hyst);
         rotate(ox, oy, oz, -af, bf, &k4n[0], &k4n[1], &k4n[2]);
     }
     const real h6 = h / (real)6;
 #define KAHAN(Y, CMP, K1, K2, K3, K4)                                  \
     do {                                                               \
         real inc_ = h6 * ((K1) + (real)2 * ((K2) + (K3)) + (K4));      \
-        real a_ = inc_ - B->CMP[j];                                    \
-        real t_ = B->Y[j] + a_;                                        \
-        B->CMP[j] = (t_ - B->Y[j]) - a_;                               \
-        B->Y[j] = t_;                                                  \
+        real a_ = inc_ - L->CMP;                                       \
+        real t_ = L->Y + a_;                                           \
+        L->CMP = (t_ - L->Y) - a_;                                     \
+        L->Y = t_;                                                     \
     } while (0)
     KAHAN(px, cpx, vx, k2p[0], k3p[0], k4p[0]);
     KAHAN(py, cpy, vy, k2p[1], k3p[1], k4p[1]);
@@ -337,30 +400,31 @@ ALWAYS_INLINE void advance_lane(const Ctx *C, Block *B, const Tab T, int j, cons
     real my = ny + h6 * ((real)0 + (real)2 * (k2n[1] + k3n[1]) + k4n[1]);
     real mz = nz + h6 * ((real)0 + (real)2 * (k2n[2] + k3n[2]) + k4n[2]);
     rotate(ox, oy, oz, af, bf, &mx, &my, &mz);
-    B->nx[j] = mx;
-    B->ny[j] = my;
-    B->nz[j] = mz;
+    L->nx = mx;
+    L->ny = my;
+    L->nz = mz;
 }
 
-/* The derivative at lane j's state with flow state ``sep`` into its k1 (dv, dh); returns the AoA [deg]. */
-ALWAYS_INLINE real end_deriv(const Ctx *C, Block *B, const Tab T, int j, int sep, const int aero, const int uniform,
-                             const int spline, const int hyst) {
+/* The derivative at lane j's state L with flow state ``sep`` into its k1 (dv, dh); returns the AoA [deg]. */
+ALWAYS_INLINE real end_deriv(const Ctx *C, const Block *B, const Tab T, int j, Lane *L, int sep, const int aero,
+                             const int grid, const int spline, const int hyst) {
     real dv[3], dh[3], dn[3], alpha;
-    deriv(C, B, T, j, B->vx[j], B->vy[j], B->vz[j], B->hx[j], B->hy[j], B->hz[j], B->nx[j], B->ny[j], B->nz[j], &sep, 0,
-          dv, dh, dn, &alpha, aero, uniform, spline, hyst);
-    B->dvx[j] = dv[0];
-    B->dvy[j] = dv[1];
-    B->dvz[j] = dv[2];
-    B->dhx[j] = dh[0];
-    B->dhy[j] = dh[1];
-    B->dhz[j] = dh[2];
+    deriv(C, B, T, j, L->vx, L->vy, L->vz, L->hx, L->hy, L->hz, L->nx, L->ny, L->nz, &sep, 0, dv, dh, dn, &alpha, aero,
+          grid, spline, hyst);
+    L->dvx = dv[0];
+    L->dvy = dv[1];
+    L->dvz = dv[2];
+    L->dhx = dh[0];
+    L->dhy = dh[1];
+    L->dhz = dh[2];
     return alpha;
 }
 
 /* throw._threshold_crossing: where |AoA| crosses ``thr`` inside a step, from |AoA| at the last
  * three step ends (ap, a0, a1 at s = -1, 0, 1; the chord where ``quadratic`` is 0). Returns s
- * in [0, 1]; *graze: a0 and a1 on the same side of thr while the quadratic crosses it between. */
-ALWAYS_INLINE real threshold_crossing(real ap, real a0, real a1, real thr, int quadratic, int *graze) {
+ * in [0, 1]; a graze (a0 and a1 on the same side of thr while the quadratic crosses it between)
+ * where *graze <= 1. (Selects of reals, no logic on comparisons: gcc vectorizes those.) */
+ALWAYS_INLINE real threshold_crossing(real ap, real a0, real a1, real thr, int quadratic, real *graze) {
     real bq = quadratic ? (real)0.5 * (a1 - ap) : a1 - a0;
     real cq = quadratic ? (real)0.5 * (a1 + ap) - a0 : (real)0;
     real c0 = a0 - thr;
@@ -370,10 +434,15 @@ ALWAYS_INLINE real threshold_crossing(real ap, real a0, real a1, real thr, int q
     real d1 = qq / (cq != (real)0 ? cq : (real)1), d2 = c0 / (qq != (real)0 ? qq : (real)1);
     real r1 = cq != (real)0 ? d1 : (real)2;
     real r2 = qq != (real)0 ? d2 : (real)2;
-    r1 = ((r1 >= (real)0) & (r1 <= (real)1) & (disc >= (real)0)) ? r1 : (real)2;
-    r2 = ((r2 >= (real)0) & (r2 <= (real)1) & (disc >= (real)0)) ? r2 : (real)2;
+    r1 = r1 >= (real)0 ? r1 : (real)2; /* r1 in [0, 1] and disc >= 0, else 2 */
+    r1 = r1 <= (real)1 ? r1 : (real)2;
+    r1 = disc >= (real)0 ? r1 : (real)2;
+    r2 = r2 >= (real)0 ? r2 : (real)2;
+    r2 = r2 <= (real)1 ? r2 : (real)2;
+    r2 = disc >= (real)0 ? r2 : (real)2;
     real s = r1 < r2 ? r1 : r2;
-    *graze = ((a0 > thr) == (a1 > thr)) & (s <= (real)1);
+    real side0 = a0 > thr ? (real)1 : (real)0, side1 = a1 > thr ? (real)1 : (real)0;
+    *graze = side0 == side1 ? s : (real)2;
     real chord = c0 / (a0 != a1 ? a0 - a1 : (real)1);
     chord = chord > (real)0 ? (chord < (real)1 ? chord : (real)1) : (real)0;
     return s <= (real)1 ? s : chord;
@@ -381,7 +450,7 @@ ALWAYS_INLINE real threshold_crossing(real ap, real a0, real a1, real thr, int q
 
 /* The landing test and step count at the end of a step (after the split, with hysteresis). */
 ALWAYS_INLINE void close_lane(Block *B, int j) {
-    real z1 = B->pz[j];
+    real z1 = B->s.pz[j];
     int hit = z1 >= (real)0;
     real zc = hit ? (real)0 : z1;
     B->zmin[j] = B->zmin[j] < zc ? B->zmin[j] : zc;
@@ -394,26 +463,19 @@ ALWAYS_INLINE void close_lane(Block *B, int j) {
  * passes of a step: the start state is kept and the step taken with the old flow state; then
  * decide_lane sets the new state from |AoA|, split_lane redoes the step where it flips, and
  * close_lane takes the landing test. */
-ALWAYS_INLINE void step_lane(const Ctx *C, Block *B, const Tab T, int j, const int aero, const int uniform, const int spline,
+ALWAYS_INLINE void step_lane(const Ctx *C, Block *B, const Tab T, int j, const int aero, const int grid, const int spline,
                              const int hyst) {
     const int sep = B->sep[j];
-    B->ppx[j] = B->px[j];
-    B->ppy[j] = B->py[j];
-    B->ppz[j] = B->pz[j];
-    B->pvx[j] = B->vx[j];
-    B->pvy[j] = B->vy[j];
-    B->pvz[j] = B->vz[j];
+    Lane L = get_lane(&B->s, j);
     if (hyst) {
-        B->sv[0][j] = B->hx[j], B->sv[1][j] = B->hy[j], B->sv[2][j] = B->hz[j];
-        B->sv[3][j] = B->nx[j], B->sv[4][j] = B->ny[j], B->sv[5][j] = B->nz[j];
-        B->sv[6][j] = B->cpx[j], B->sv[7][j] = B->cpy[j], B->sv[8][j] = B->cpz[j];
-        B->sv[9][j] = B->cvx[j], B->sv[10][j] = B->cvy[j], B->sv[11][j] = B->cvz[j];
-        B->sv[12][j] = B->chx[j], B->sv[13][j] = B->chy[j], B->sv[14][j] = B->chz[j];
-        B->sv[15][j] = B->dvx[j], B->sv[16][j] = B->dvy[j], B->sv[17][j] = B->dvz[j];
-        B->sv[18][j] = B->dhx[j], B->sv[19][j] = B->dhy[j], B->sv[20][j] = B->dhz[j];
+        put_lane(&B->s0, j, &L);
+    } else { /* what the ground contact needs */
+        B->s0.px[j] = L.px, B->s0.py[j] = L.py, B->s0.pz[j] = L.pz;
+        B->s0.vx[j] = L.vx, B->s0.vy[j] = L.vy, B->s0.vz[j] = L.vz;
     }
-    advance_lane(C, B, T, j, B->h[j], sep, aero, uniform, spline, hyst);
-    real alpha = end_deriv(C, B, T, j, sep, aero, uniform, spline, hyst);
+    advance_lane(C, B, T, j, &L, B->h[j], sep, aero, grid, spline, hyst);
+    real alpha = end_deriv(C, B, T, j, &L, sep, aero, grid, spline, hyst);
+    put_lane(&B->s, j, &L);
     if (hyst)
         B->anew[j] = FABS(alpha);
     else
@@ -421,91 +483,124 @@ ALWAYS_INLINE void step_lane(const Ctx *C, Block *B, const Tab T, int j, const i
 }
 
 /* The flow state after a hysteresis step (throw_program's advance): from |AoA| at the step's
- * end, or flipped by a graze; marks the lane for split_lane where it changes. (A pass of its
- * own: these selects in the stepping loop keep gcc from vectorizing it.) */
-ALWAYS_INLINE void decide_lane(Block *B, int j) {
+ * end, or flipped by a graze; marks the lane for split_lane where it changes (returned). */
+ALWAYS_INLINE int decide_lane(Block *B, int j) {
     const int sep = B->sep[j];
     const real a1 = B->anew[j], a0 = B->aoa[j], ap = B->aoap[j];
     const real re = B->reattach[j], st = B->stall[j];
-    int graze;
+    real graze;
     real s = threshold_crossing(ap, a0, a1, sep ? re : st, B->step[j] > 0, &graze);
-    int sep1 = sep ? (a1 >= re) : (a1 > st);
-    sep1 = graze ? !sep : sep1;
-    B->flip[j] = sep1 != sep;
+    /* it flips by a graze, else where |AoA| is past the threshold of the other state */
+    const real past = sep ? (a1 >= re ? (real)0 : (real)1) : (a1 > st ? (real)1 : (real)0);
+    const int flip = (int)(graze <= (real)1 ? (real)1 : past);
+    B->flip[j] = flip;
     B->frac[j] = s;
-    B->sep[j] = sep1;
+    B->sep[j] = flip ? 1 - sep : sep;
     B->aoap[j] = a0;
     B->aoa[j] = a1;
+    return flip;
 }
 
 /* A step whose flow state flips, redone as two from its start: s h with the old state (k1 the
  * start derivative), the derivative there with the new state, (1 - s) h with the new state,
  * and the end derivative with the new state (the next k1). */
-ALWAYS_INLINE void split_lane(const Ctx *C, Block *B, const Tab T, int j, const int aero, const int uniform,
+ALWAYS_INLINE void split_lane(const Ctx *C, Block *B, const Tab T, int j, const int aero, const int grid,
                               const int spline, const int hyst) {
     const int sep1 = B->sep[j], sep0 = !sep1;
     const real s = B->frac[j], h = B->h[j];
-    B->px[j] = B->ppx[j], B->py[j] = B->ppy[j], B->pz[j] = B->ppz[j];
-    B->vx[j] = B->pvx[j], B->vy[j] = B->pvy[j], B->vz[j] = B->pvz[j];
-    B->hx[j] = B->sv[0][j], B->hy[j] = B->sv[1][j], B->hz[j] = B->sv[2][j];
-    B->nx[j] = B->sv[3][j], B->ny[j] = B->sv[4][j], B->nz[j] = B->sv[5][j];
-    B->cpx[j] = B->sv[6][j], B->cpy[j] = B->sv[7][j], B->cpz[j] = B->sv[8][j];
-    B->cvx[j] = B->sv[9][j], B->cvy[j] = B->sv[10][j], B->cvz[j] = B->sv[11][j];
-    B->chx[j] = B->sv[12][j], B->chy[j] = B->sv[13][j], B->chz[j] = B->sv[14][j];
-    B->dvx[j] = B->sv[15][j], B->dvy[j] = B->sv[16][j], B->dvz[j] = B->sv[17][j];
-    B->dhx[j] = B->sv[18][j], B->dhy[j] = B->sv[19][j], B->dhz[j] = B->sv[20][j];
-    advance_lane(C, B, T, j, s * h, sep0, aero, uniform, spline, hyst);
-    end_deriv(C, B, T, j, sep1, aero, uniform, spline, hyst);
-    advance_lane(C, B, T, j, ((real)1 - s) * h, sep1, aero, uniform, spline, hyst);
-    B->aoa[j] = FABS(end_deriv(C, B, T, j, sep1, aero, uniform, spline, hyst));
+    Lane L = get_lane(&B->s0, j);
+    advance_lane(C, B, T, j, &L, s * h, sep0, aero, grid, spline, hyst);
+    end_deriv(C, B, T, j, &L, sep1, aero, grid, spline, hyst);
+    advance_lane(C, B, T, j, &L, ((real)1 - s) * h, sep1, aero, grid, spline, hyst);
+    const real a = FABS(end_deriv(C, B, T, j, &L, sep1, aero, grid, spline, hyst));
+    put_lane(&B->s, j, &L);
+    B->aoa[j] = a;
 }
 
-/* One specialized step loop per model variant (constants fold the flags); restrict lets the
- * table reads be gathers that do not alias the lane state. */
-#define STEP_VARIANT(NAME, AERO, UNIFORM, SPLINE, HYST)                                                     \
-    static void NAME(const Ctx *restrict C, Block *restrict B, const real *restrict tab) {                  \
-        Tab T = tab_view(C, B);                                                                             \
-        T.tab = tab;                                                                                        \
-        for (int j = 0; j < LANES; j++) step_lane(C, B, T, j, AERO, UNIFORM, SPLINE, HYST);                 \
-        if (HYST) {                                                                                         \
-            for (int j = 0; j < LANES; j++) {                                                               \
-                decide_lane(B, j);                                                                          \
-                if (B->flip[j]) split_lane(C, B, T, j, AERO, UNIFORM, SPLINE, HYST);                        \
-                close_lane(B, j);                                                                           \
-            }                                                                                               \
-        }                                                                                                   \
+/* The steps that flip, split one lane at a time. Scalar on purpose: a flip is rare (about 1.6 %
+ * of the lane-steps of GA-box throws, 0.1 % near the sweet spot), and a vector pass over the
+ * lanes for the few that flip cost more (99.9 against 76.9 CPU-ns per step, u_lin_h on Zen 3,
+ * benchmarks/kernel_bits.py); it also contracted the products into FMAs in another order than
+ * this scalar code does, so moved results by an ulp. Hence also no vectorizing here. */
+#if defined(__clang__)
+#define NO_VECTORIZE _Pragma("clang loop vectorize(disable)")
+#elif defined(__GNUC__) && __GNUC__ >= 14
+#define NO_VECTORIZE _Pragma("GCC novector")
+#else
+#define NO_VECTORIZE
+#endif
+#define SPLIT_VARIANT(NAME, AERO, GRID, SPLINE)                                                                   \
+    __attribute__((noinline)) static void NAME(const Ctx *restrict C, Block *restrict B, const Tab T) {          \
+        NO_VECTORIZE for (int j = 0; j < LANES; j++) if (B->flip[j]) split_lane(C, B, T, j, AERO, GRID, SPLINE, 1); \
     }
-STEP_VARIANT(step_vacuum, 0, 1, 0, 0)
-STEP_VARIANT(step_u_lin, 1, 1, 0, 0)
-STEP_VARIANT(step_u_lin_h, 1, 1, 0, 1)
-STEP_VARIANT(step_u_spl, 1, 1, 1, 0)
-STEP_VARIANT(step_u_spl_h, 1, 1, 1, 1)
-STEP_VARIANT(step_n_lin, 1, 0, 0, 0)
-STEP_VARIANT(step_n_lin_h, 1, 0, 0, 1)
-STEP_VARIANT(step_n_spl, 1, 0, 1, 0)
-STEP_VARIANT(step_n_spl_h, 1, 0, 1, 1)
+SPLIT_VARIANT(split_u_lin, 1, GRID_UNIFORM, 0)
+SPLIT_VARIANT(split_u_spl, 1, GRID_UNIFORM, 1)
+SPLIT_VARIANT(split_n_lin, 1, GRID_CELLS, 0)
+SPLIT_VARIANT(split_n_spl, 1, GRID_CELLS, 1)
+SPLIT_VARIANT(split_scan_lin, 1, GRID_SCAN, 0)
+SPLIT_VARIANT(split_scan_spl, 1, GRID_SCAN, 1)
+#undef SPLIT_VARIANT
+ALWAYS_INLINE void no_split(const Ctx *C, Block *B, const Tab T) { (void)C, (void)B, (void)T; }
+
+/* One specialized step function per model variant (constants fold the flags), each a vector
+ * loop over the lanes (restrict lets the table and grid reads be gathers that do not alias the
+ * lane state). With hysteresis, three vector passes, the step with the old flow state, the new
+ * state (decide_lane), the landing test (close_lane), and between the last two the split of the
+ * steps that flip (SPLIT, only when one does). */
+#define STEP_VARIANT(NAME, AERO, GRID, SPLINE, HYST, SPLIT)                                                   \
+    static void NAME(const Ctx *restrict C, Block *restrict B, const real *restrict tab, const real *restrict grid, \
+                     const real *restrict gpad, const int32_t *restrict cbase) {                             \
+        Tab T = tab_view(C, B);                                                                              \
+        T.tab = tab, T.grid = grid, T.gpad = gpad, T.cbase = cbase;                                          \
+        for (int j = 0; j < LANES; j++) step_lane(C, B, T, j, AERO, GRID, SPLINE, HYST);                     \
+        if (HYST) {                                                                                          \
+            int flips = 0;                                                                                   \
+            for (int j = 0; j < LANES; j++) flips |= decide_lane(B, j);                                      \
+            if (flips) SPLIT(C, B, T);                                                                       \
+            for (int j = 0; j < LANES; j++) close_lane(B, j);                                                \
+        }                                                                                                    \
+    }
+/* the nine step variants (tests/test_native_build.py checks that each of their loops vectorizes) */
+STEP_VARIANT(step_vacuum, 0, GRID_UNIFORM, 0, 0, no_split)
+STEP_VARIANT(step_u_lin, 1, GRID_UNIFORM, 0, 0, no_split)
+STEP_VARIANT(step_u_lin_h, 1, GRID_UNIFORM, 0, 1, split_u_lin)
+STEP_VARIANT(step_u_spl, 1, GRID_UNIFORM, 1, 0, no_split)
+STEP_VARIANT(step_u_spl_h, 1, GRID_UNIFORM, 1, 1, split_u_spl)
+STEP_VARIANT(step_n_lin, 1, GRID_CELLS, 0, 0, no_split)
+STEP_VARIANT(step_n_lin_h, 1, GRID_CELLS, 0, 1, split_n_lin)
+STEP_VARIANT(step_n_spl, 1, GRID_CELLS, 1, 0, no_split)
+STEP_VARIANT(step_n_spl_h, 1, GRID_CELLS, 1, 1, split_n_spl)
+/* non-uniform grids whose nodes even MAX_CELLS cells do not separate (scalar: a loop over the nodes) */
+STEP_VARIANT(step_scan_lin, 1, GRID_SCAN, 0, 0, no_split)
+STEP_VARIANT(step_scan_lin_h, 1, GRID_SCAN, 0, 1, split_scan_lin)
+STEP_VARIANT(step_scan_spl, 1, GRID_SCAN, 1, 0, no_split)
+STEP_VARIANT(step_scan_spl_h, 1, GRID_SCAN, 1, 1, split_scan_spl)
 #undef STEP_VARIANT
 
-typedef void (*step_fn)(const Ctx *restrict, Block *restrict, const real *restrict);
+typedef void (*step_fn)(const Ctx *restrict, Block *restrict, const real *restrict, const real *restrict,
+                        const real *restrict, const int32_t *restrict);
 
 static step_fn pick_step(const Ctx *C) {
-    static const step_fn table[2][2][2] = {{{step_n_lin, step_n_lin_h}, {step_n_spl, step_n_spl_h}},
-                                           {{step_u_lin, step_u_lin_h}, {step_u_spl, step_u_spl_h}}};
+    static const step_fn table[3][2][2] = {{{step_n_lin, step_n_lin_h}, {step_n_spl, step_n_spl_h}},
+                                           {{step_u_lin, step_u_lin_h}, {step_u_spl, step_u_spl_h}},
+                                           {{step_scan_lin, step_scan_lin_h}, {step_scan_spl, step_scan_spl_h}}};
     if (!C->aero) return step_vacuum;
-    return table[C->uniform ? 1 : 0][C->spline ? 1 : 0][C->hyst ? 1 : 0];
+    const int grid = C->uniform ? GRID_UNIFORM : (C->ncell > 0 ? GRID_CELLS : GRID_SCAN);
+    return table[grid][C->spline ? 1 : 0][C->hyst ? 1 : 0];
 }
 
 /* ------------------------------------------------------------------ lanes: start and finish */
 
 static void load_lane(const Ctx *C, Block *B, int j, int64_t i, int64_t id) {
     const real *y = C->y0 + i * 12, *p = C->prm + i * NPRM;
-    B->px[j] = y[0], B->py[j] = y[1], B->pz[j] = y[2];
-    B->vx[j] = y[3], B->vy[j] = y[4], B->vz[j] = y[5];
-    B->hx[j] = y[6], B->hy[j] = y[7], B->hz[j] = y[8];
-    B->nx[j] = y[9], B->ny[j] = y[10], B->nz[j] = y[11];
-    B->cpx[j] = B->cpy[j] = B->cpz[j] = B->cvx[j] = B->cvy[j] = B->cvz[j] = B->chx[j] = B->chy[j] = B->chz[j] = 0;
-    B->ppx[j] = y[0], B->ppy[j] = y[1], B->ppz[j] = y[2];
-    B->pvx[j] = y[3], B->pvy[j] = y[4], B->pvz[j] = y[5];
+    Lanes *S = &B->s;
+    S->px[j] = y[0], S->py[j] = y[1], S->pz[j] = y[2];
+    S->vx[j] = y[3], S->vy[j] = y[4], S->vz[j] = y[5];
+    S->hx[j] = y[6], S->hy[j] = y[7], S->hz[j] = y[8];
+    S->nx[j] = y[9], S->ny[j] = y[10], S->nz[j] = y[11];
+    S->cpx[j] = S->cpy[j] = S->cpz[j] = S->cvx[j] = S->cvy[j] = S->cvz[j] = S->chx[j] = S->chy[j] = S->chz[j] = 0;
+    B->s0.px[j] = y[0], B->s0.py[j] = y[1], B->s0.pz[j] = y[2];
+    B->s0.vx[j] = y[3], B->s0.vy[j] = y[4], B->s0.vz[j] = y[5];
     B->zmin[j] = y[2] < (real)0 ? y[2] : (real)0;
     B->h[j] = p[P_H];
     B->inv_m[j] = (real)1 / p[P_MASS];
@@ -524,13 +619,14 @@ static void load_lane(const Ctx *C, Block *B, int j, int64_t i, int64_t id) {
     int sep = 0;
     real dv[3], dh[3], dn[3], alpha;
     const Tab T = tab_view(C, B);
+    /* (the grid mode: the lookup is the same in each) */
     deriv(C, B, T, j, y[3], y[4], y[5], y[6], y[7], y[8], y[9], y[10], y[11], &sep, 1, dv, dh, dn, &alpha, C->aero,
-          C->uniform, C->spline, C->hyst);
+          C->uniform ? GRID_UNIFORM : GRID_SCAN, C->spline, C->hyst);
     B->sep[j] = sep;
     B->aoa[j] = B->aoap[j] = FABS(alpha);
     B->flip[j] = 0;
-    B->dvx[j] = dv[0], B->dvy[j] = dv[1], B->dvz[j] = dv[2];
-    B->dhx[j] = dh[0], B->dhy[j] = dh[1], B->dhz[j] = dh[2];
+    S->dvx[j] = dv[0], S->dvy[j] = dv[1], S->dvz[j] = dv[2];
+    S->dhx[j] = dh[0], S->dhy[j] = dh[1], S->dhz[j] = dh[2];
 }
 
 /* A lane with no throw (the batch's tail, or more lanes than throws): parked on throw 0's
@@ -546,7 +642,8 @@ static void park_lane(const Ctx *C, Block *B, int j) {
 static void finish_lane(const Ctx *C, const Block *B, int j) {
     int64_t i = B->idx[j];
     real h = B->h[j];
-    real z0 = B->ppz[j], z1 = B->pz[j], m0 = h * B->pvz[j], m1 = h * B->vz[j];
+    const Lanes *S = &B->s, *S0 = &B->s0;
+    real z0 = S0->pz[j], z1 = S->pz[j], m0 = h * S0->vz[j], m1 = h * S->vz[j];
     real dz = z1 - z0;
     real s = -z0 / (dz != (real)0 ? dz : (real)1);
     s = s < 0 ? 0 : (s > 1 ? 1 : s);
@@ -561,14 +658,14 @@ static void finish_lane(const Ctx *C, const Block *B, int j) {
     }
     real s2 = s * s, s3 = s * s * s;
     real b00 = 2 * s3 - 3 * s2 + 1, b10 = s3 - 2 * s2 + s, b01 = -2 * s3 + 3 * s2, b11 = s3 - s2;
-    real xl = b00 * B->ppx[j] + b10 * (h * B->pvx[j]) + b01 * B->px[j] + b11 * (h * B->vx[j]);
-    real yl = b00 * B->ppy[j] + b10 * (h * B->pvy[j]) + b01 * B->py[j] + b11 * (h * B->vy[j]);
+    real xl = b00 * S0->px[j] + b10 * (h * S0->vx[j]) + b01 * S->px[j] + b11 * (h * S->vx[j]);
+    real yl = b00 * S0->py[j] + b10 * (h * S0->vy[j]) + b01 * S->py[j] + b11 * (h * S->vy[j]);
     int landed = B->landed[j];
     real t_end = (real)B->step[j] * h;
     real *o = C->out + i * 5;
     o[0] = (real)landed;
-    o[1] = landed ? xl : B->px[j];
-    o[2] = landed ? yl : B->py[j];
+    o[1] = landed ? xl : S->px[j];
+    o[2] = landed ? yl : S->py[j];
     o[3] = landed ? t_end - ((real)1 - s) * h : t_end;
     o[4] = -B->zmin[j];
     C->steps[i] = B->step[j];
@@ -599,7 +696,7 @@ static void *worker(void *arg) {
     }
     const step_fn step = pick_step(C);
     while (active > 0) {
-        step(C, B, B->tab);
+        step(C, B, B->tab, C->grid, C->gpad, C->cbase);
         for (int j = 0; j < LANES; j++) {
             if (B->idx[j] < 0 || !(B->landed[j] || B->step[j] >= B->maxs[j])) continue;
             finish_lane(C, B, j);
@@ -617,6 +714,50 @@ static void *worker(void *arg) {
     return NULL;
 }
 
+/* The cell index of a non-uniform grid (see grid_cell): the fewest cells, a power of two from
+ * 2 up to MAX_CELLS, with at most CELL_NODES nodes in any cell, the cells of the nodes computed
+ * as the lookup computes an AoA's. Sets C->ncell (0: none; the lookup scans all nodes), C->cscale,
+ * C->cbase and C->gpad (allocated here into *gpad, *cbase). None where the compiler may evaluate
+ * floats in excess precision (x87), since a node's cell and an AoA's might then be rounded
+ * differently. Returns -1 when out of memory. */
+static int grid_index(Ctx *C, real **gpad, int32_t **cbase) {
+    const int A = C->A;
+    const real *g = C->grid;
+    C->ncell = 0;
+#if defined(FLT_EVAL_METHOD) && FLT_EVAL_METHOD != 0
+    return 0;
+#endif
+    const real span = g[A - 1] - g[0];
+    if (!(span > (real)0)) return 0;
+    int32_t *cell = (int32_t *)malloc(sizeof(int32_t) * (size_t)A);
+    if (!cell) return -1;
+    for (int m = 2; m <= MAX_CELLS; m *= 2) {
+        const real sc = (real)m / span;
+        int most = 0, run = 0;
+        for (int k = 0; k < A; k++) {
+            cell[k] = grid_cell(g[k], g[0], sc, m);
+            run = (k > 0 && cell[k] == cell[k - 1]) ? run + 1 : 1;
+            most = run > most ? run : most;
+        }
+        if (most > CELL_NODES) continue;
+        *cbase = (int32_t *)malloc(sizeof(int32_t) * (size_t)m);
+        *gpad = (real *)malloc(sizeof(real) * (size_t)(A + CELL_NODES));
+        if (!*cbase || !*gpad) {
+            free(cell);
+            return -1;
+        }
+        for (int c = 0, k = 0; c < m; c++) {
+            while (k < A && cell[k] < c) k++;
+            (*cbase)[c] = k;
+        }
+        for (int k = 0; k < A + CELL_NODES; k++) (*gpad)[k] = k < A ? g[k] : (real)INFINITY;
+        C->ncell = m, C->cscale = sc, C->cbase = *cbase, C->gpad = *gpad;
+        break;
+    }
+    free(cell);
+    return 0;
+}
+
 /* Simulate n throws. Returns 0 on success. */
 int SUFFIX(discus_simulate)(int64_t n, int threads, const real *y0, const real *prm, const int32_t *maxs,
                             const real *curves, const real *grid, int A, int uniform, int aero, int hyst, int spline,
@@ -630,6 +771,14 @@ int SUFFIX(discus_simulate)(int64_t n, int threads, const real *y0, const real *
     C.ts = (hyst ? 2 : 1) * C.nv * A * 3;
     C.rho = rho, C.g = g, C.wx = wx, C.wy = wy, C.wz = wz;
     C.out = out, C.steps = steps, C.next = 0;
+    C.gpad = grid, C.cbase = NULL, C.cscale = 0, C.ncell = 0;
+    real *gpad = NULL;
+    int32_t *cbase = NULL;
+    if (aero && !uniform && grid_index(&C, &gpad, &cbase) != 0) {
+        free(gpad);
+        free(cbase);
+        return 1;
+    }
     if (threads < 1) threads = 1;
     int64_t per = (n + LANES - 1) / LANES;
     if (threads > per) threads = (int)per;
@@ -646,6 +795,8 @@ int SUFFIX(discus_simulate)(int64_t n, int threads, const real *y0, const real *
         pthread_join(tid[k], &r);
         if (r != NULL) rc = 1;
     }
+    free(gpad);
+    free(cbase);
     return rc;
 }
 

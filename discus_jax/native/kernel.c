@@ -208,7 +208,7 @@ ALWAYS_INLINE Tab tab_view(const Ctx *C, const Block *B) {
 }
 
 /* The non-uniform grid's index (set up by grid_index): cell(a) = trunc((a - g0) * cscale),
- * clamped to [0, ncell - 1], is monotone in a; so every node in a cell before a's lies below
+ * clamped to ncell - 1, is monotone in a >= g0; so every node in a cell before a's lies below
  * a and every node in a later cell above it, and the count of nodes <= a is cbase[cell(a)]
  * (the nodes in earlier cells) plus the comparisons with the at most CELL_NODES nodes in a's
  * cell (gpad: +inf past the last node). The count is exactly the linear scan's, with no loop
@@ -220,7 +220,7 @@ ALWAYS_INLINE Tab tab_view(const Ctx *C, const Block *B) {
 
 ALWAYS_INLINE int grid_cell(real a, real g0, real cscale, int ncell) {
     int c = (int)((a - g0) * cscale);
-    return c < 0 ? 0 : (c > ncell - 1 ? ncell - 1 : c);
+    return c > ncell - 1 ? ncell - 1 : c;
 }
 
 /* Grid modes of the lookup: index arithmetic on a uniform grid, the cell index of a non-uniform
@@ -252,8 +252,8 @@ ALWAYS_INLINE void lookup(const Tab T, int j, int sep, real a, real *c3, const i
         } else {
             for (int k = 0; k < A; k++) cnt += T.grid[k] <= a;
         }
-        i = cnt - 1;
-        i = i < 0 ? 0 : (i > A - 2 ? A - 2 : i);
+        i = cnt - 1; /* >= 0: grid[0] <= a */
+        i = i > A - 2 ? A - 2 : i;
         hh = T.grid[i + 1] - T.grid[i];
         t = (a - T.grid[i]) / hh;
     }
@@ -490,12 +490,17 @@ ALWAYS_INLINE int decide_lane(Block *B, int j) {
     const real re = B->reattach[j], st = B->stall[j];
     real graze;
     real s = threshold_crossing(ap, a0, a1, sep ? re : st, B->step[j] > 0, &graze);
-    /* it flips by a graze, else where |AoA| is past the threshold of the other state */
-    const real past = sep ? (a1 >= re ? (real)0 : (real)1) : (a1 > st ? (real)1 : (real)0);
-    const int flip = (int)(graze <= (real)1 ? (real)1 : past);
+    /* it flips by a graze, else where |AoA| is past the threshold of the other state: in 0/1
+     * arithmetic (selects here would be threaded into branches with their own stores, which
+     * gcc cannot if-convert without masked stores, e.g. on NEON) */
+    const real sf = (real)sep;
+    const real below_re = a1 >= re ? (real)0 : (real)1, above_st = a1 > st ? (real)1 : (real)0;
+    const real past = sf * below_re + ((real)1 - sf) * above_st;
+    const real gz = graze <= (real)1 ? (real)1 : (real)0;
+    const int flip = (int)(gz + past - gz * past);
     B->flip[j] = flip;
     B->frac[j] = s;
-    B->sep[j] = flip ? 1 - sep : sep;
+    B->sep[j] = sep + flip - 2 * sep * flip;
     B->aoap[j] = a0;
     B->aoa[j] = a1;
     return flip;

@@ -21,7 +21,11 @@ The nine step variants of the kernel, each in float32 and float64:
   coefficients (``aero_data/generate_default.py``, every geometry) on a non-uniform grid of
   26 nodes, dense around the stall (written to a temporary folder);
 * ``*_lin`` / ``*_spl``: linear in the AoA / the natural cubic spline;
-* ``*_h``: with stall hysteresis (the table's falling branch).
+* ``*_h``: with stall hysteresis (the table's falling branch);
+
+and two more non-uniform grids: ``f_*`` with three nodes within 0.02 deg (the kernel's cell index
+of the grid needs thousands of cells) and ``d_*`` with three within 0.0002 deg (too dense for it:
+the lookup scans the nodes); the cells each grid gets are printed (``cells``).
 
 Releases, ``N`` of each kind: uniform in the GA box; Table 2's sweet spot perturbed within the
 Table 1 MC ranges; ``tests/aero_tables.releases`` (GA box, an eighth barely spinning, an eighth
@@ -71,35 +75,47 @@ FIELDS = ("landed", "x", "y", "t", "max_height", "steps")
 NONUNIFORM_GRID = np.array(
     [0, 2, 4, 6, 8, 10, 12, 15, 18, 20, 22, 24, 26, 28, 30, 32, 34, 36, 38, 41, 45, 50, 60, 70, 80, 90.0]
 )
+#: the ``f_*`` grid: three nodes within 0.02 deg (the kernel's cell index needs thousands of cells)
+FINE_GRID = np.sort(np.r_[NONUNIFORM_GRID, 30.01, 30.02])
+#: the ``d_*`` grid: three nodes within 0.0002 deg (too dense for the cell index: the lookup scans)
+DENSE_GRID = np.sort(np.r_[NONUNIFORM_GRID, 30.0001, 30.0002])
 
 
-def nonuniform_tables(folder: Path) -> tuple[Path, Path]:
-    """Rising and falling tables of the shipped generator on :data:`NONUNIFORM_GRID`."""
+def nonuniform_tables(folder: Path, grid=NONUNIFORM_GRID, name="nonuniform") -> tuple[Path, Path]:
+    """Rising and falling tables of the shipped generator on the AoA nodes ``grid``."""
     spec = importlib.util.spec_from_file_location("generate_default_bits", ROOT / "aero_data" / "generate_default.py")
     assert spec is not None and spec.loader is not None
     gen = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(gen)
     rising, falling = [], []
     for g in gen.geometries():
-        r, f = gen.branches(g, NONUNIFORM_GRID)
-        for i, a in enumerate(NONUNIFORM_GRID):
+        r, f = gen.branches(g, grid)
+        for i, a in enumerate(grid):
             rising.append((g, a, r[i]))
             falling.append((g, a, f[i]))
     folder.mkdir(parents=True, exist_ok=True)
-    p_r, p_f = folder / "nonuniform.csv", folder / "nonuniform_falling.csv"
-    gen.write_csv(p_r, rising)
-    gen.write_csv(p_f, falling)
+    p_r, p_f = folder / f"{name}.csv", folder / f"{name}_falling.csv"
+    for path, rows in ((p_r, rising), (p_f, falling)):  # the generator's CSV, the AoA to 1e-6 deg
+        lines = [gen.HEADER] + [
+            ",".join([*(f"{v:.2f}" for v in g), f"{a:.6f}", *(f"{v:.6f}" for v in np.asarray(c) + 0.0)])
+            for g, a, c in rows
+        ]
+        path.write_text("\n".join(lines) + "\n")
     return p_r, p_f
 
 
 def models(folder: Path) -> dict[str, aero.AeroModel]:
-    """The nine step variants' models, by the kernel's variant name."""
+    """The nine step variants' models, by the kernel's variant name, and the ``f_*`` / ``d_*`` grids."""
     p_r, p_f = nonuniform_tables(folder)
     m = {"vacuum": dataclasses.replace(aero.default_model(), enabled=False)}
     for grid, table, falling in (("u", None, None), ("n", p_r, p_f)):
         for interp, method in (("lin", None), ("spl", "spline")):
             m[f"{grid}_{interp}"] = aero.default_model(method=method, table=table)
             m[f"{grid}_{interp}_h"] = aero.default_model(method=method, hysteresis=True, table=table, falling=falling)
+    for tag, nodes in (("f", FINE_GRID), ("d", DENSE_GRID)):
+        r, f = nonuniform_tables(folder, nodes, f"grid_{tag}")
+        m[f"{tag}_lin"] = aero.default_model(table=r)
+        m[f"{tag}_spl_h"] = aero.default_model(method="spline", hysteresis=True, table=r, falling=f)
     return m
 
 
@@ -186,7 +202,7 @@ def main(argv=None):
     ap.add_argument("--ref-flags", default=None, help="build the reference with these flags (default: its build.py's)")
     ap.add_argument("--new-flags", default=None, help="build the working tree's kernel with these flags")
     ap.add_argument("--n", type=int, default=1500, help="releases of each kind (three kinds)")
-    ap.add_argument("--variants", default=None, help="comma-separated subset of the nine")
+    ap.add_argument("--variants", default=None, help="comma-separated subset of the variants")
     ap.add_argument("--dtypes", default="float32,float64")
     ap.add_argument("--time", action="store_true", help="also time both builds (CPU-ns per throw-step)")
     ap.add_argument("--out", type=Path, default=None)
@@ -208,6 +224,8 @@ def main(argv=None):
             plain = {}
             for name in names:
                 arrays, flags, cond = kernel_inputs(X, ms[name], dtype)
+                cells_fn = getattr(lib_n, "discus_grid_cells" + ("_f64" if dtype == np.float64 else "_f32"))
+                cells = None if flags["uniform"] else int(cells_fn(arrays["grid"].ctypes.data, len(arrays["grid"])))
                 out_r, st_r, _ = run_kernel(lib_r, arrays, flags, cond, dtype)
                 out_n, st_n, _ = run_kernel(lib_n, arrays, flags, cond, dtype)
                 br, bn = as_bits(out_r, st_r), as_bits(out_n, st_n)
@@ -218,6 +236,7 @@ def main(argv=None):
                     "bit_identical": same,
                     "differing_by_field": diff,
                     "landed": int(np.sum(out_r[:, 0] > 0.5)),
+                    "grid_cells": cells,
                     "steps": int(np.sum(st_r, dtype=np.int64)),
                     "max_abs_diff": {
                         f: float(np.nanmax(np.abs(out_r[:, k].astype(float) - out_n[:, k].astype(float)), initial=0.0))
@@ -237,6 +256,7 @@ def main(argv=None):
                 res["variants"][f"{precision}/{name}"] = row
                 print(
                     f"  {name:9s} {same:6d} / {len(X)} bit-identical"
+                    + ("" if cells is None else f"  (cells {cells})")
                     + ("" if same == len(X) else f"  differing {diff}  max |diff| {row['max_abs_diff']}")
                     + (
                         f"  (hysteresis moves {row['throws_moved_by_hysteresis']})"

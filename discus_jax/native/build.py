@@ -193,3 +193,7 @@ def _declare(lib: ctypes.CDLL, suffix: str) -> None:
     lanes = getattr(lib, "discus_lanes" + suffix)
     lanes.restype = ctypes.c_int
     lanes.argtypes = []
+    cells = getattr(lib, "discus_grid_cells" + suffix, None)  # absent from kernels before issue 22
+    if cells is not None:
+        cells.restype = ctypes.c_int
+        cells.argtypes = [p, i]

@@ -806,3 +806,17 @@ int SUFFIX(discus_simulate)(int64_t n, int threads, const real *y0, const real *
 }
 
 int SUFFIX(discus_lanes)(void) { return LANES; }
+
+/* The cells of the index a non-uniform grid gets (0: the lookup scans the nodes; -1: out of memory). */
+int SUFFIX(discus_grid_cells)(const real *grid, int A) {
+    if (A < 2) return 0;
+    Ctx C;
+    memset(&C, 0, sizeof C);
+    C.grid = grid, C.A = A;
+    real *gpad = NULL;
+    int32_t *cbase = NULL;
+    int rc = grid_index(&C, &gpad, &cbase);
+    free(gpad);
+    free(cbase);
+    return rc != 0 ? -1 : C.ncell;
+}

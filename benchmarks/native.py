@@ -20,8 +20,13 @@ spot perturbed within the Table 1 MC ranges; ``ga``: uniform in the GA box) it m
 * the worst |distance error| of both against the diffrax float64 reference on the first
   ``--n-ref`` releases of each set (cached in ``benchmarks/results/reference_cache.npz``).
 
-On a machine shared with other jobs the figures are noisy (the load average is printed
-and recorded). Writes JSON (default ``benchmarks/results/native_<host>.json``).
+and issue 22's per-step target for the CPU's vector ISA (one thread: <= 70 CPU-ns per
+full-model step on AVX2, <= 40 on AVX-512; the other ISA's is recorded as not measured).
+The CPU model, its vector ISA and the flags the kernel was built with are printed and
+recorded (``benchmarks/machine.py``). On a machine shared with other jobs the figures are
+noisy (the load average is printed and recorded). Writes JSON (default
+``benchmarks/results/native_<host>.json``: give ``--out`` where another CPU's result has
+that name).
 """
 
 from __future__ import annotations
@@ -54,6 +59,8 @@ from discus_jax.native import build, default_threads, native_flight  # noqa: E40
 HERE = Path(__file__).resolve().parent
 REF_CACHE = HERE / "results" / "reference_cache.npz"
 TARGETS = {"sweet_traj_per_s": 150_000, "ga_traj_per_s": 20_000, "tol_m": 0.01}
+#: issue 22: CPU-ns per full-model step with one thread, by the CPU's vector ISA
+CPU_NS_TARGETS = {"avx2": 70.0, "avx512f": 40.0}
 
 
 def best_time(fn, X, reps):
@@ -88,8 +95,10 @@ def main(argv=None):
     threads = a.threads or default_threads()
     cores = min(threads, os.cpu_count() or 1)
     print(f"load average {os.getloadavg()}, {os.cpu_count()} cores, native threads {threads}")
+    info = machine_info()
     _, flags = build.load("float32")
-    print(f"native kernel built with: {' '.join(flags)}")
+    print(f"CPU {info['cpu_model']} {info['cpu_id']}, vector ISA {info['vector_isa']}")
+    print(f"native kernel built with: {' '.join(flags)} ({info['native_kernel'].get('compiler')})")
     model = aero.default_model()
     vac = dataclasses.replace(model, enabled=False)
     hyst = aero.default_model(hysteresis=True)
@@ -140,6 +149,16 @@ def main(argv=None):
             f"hysteresis/full per step (CPU) {row['native_hysteresis_over_full']:.2f}x"
         )
         rows[name] = row
+    worst_ns = max(r["native_full"]["cpu_ns_per_step"] for r in rows.values())
+    ns_targets = {}
+    for isa, limit in CPU_NS_TARGETS.items():
+        if info["vector_isa"] == isa and threads == 1:
+            ns_targets[isa] = {"limit": limit, "measured": worst_ns, "met": worst_ns <= limit}
+            print(f"target {isa}: <= {limit:.0f} CPU-ns per full-model step: {worst_ns:.1f} (worst set)")
+        else:
+            why = "--threads 1 only" if info["vector_isa"] == isa else f"this CPU's vector ISA is {info['vector_isa']}"
+            ns_targets[isa] = {"limit": limit, "measured": None, "note": f"not measured ({why})"}
+            print(f"target {isa}: <= {limit:.0f} CPU-ns per full-model step: not measured ({why})")
     print(
         f"targets: sweet {TARGETS['sweet_traj_per_s']:,} traj/s (native {rows['sweet']['native_full']['traj_per_s']:,.0f}), "
         f"GA {TARGETS['ga_traj_per_s']:,} traj/s (native {rows['ga']['native_full']['traj_per_s']:,.0f}), "
@@ -149,11 +168,12 @@ def main(argv=None):
     write_json(
         out,
         {
-            "machine": machine_info(),
+            "machine": info,
             "load_average": os.getloadavg(),
             "threads": threads,
             "flags": list(flags),
             "targets": TARGETS,
+            "cpu_ns_targets": ns_targets,
             "sets": rows,
         },
     )

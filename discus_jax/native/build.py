@@ -52,6 +52,7 @@ __all__ = [
     "VALUE_SAFE",
     "NATIVE_ARCH",
     "cache_dir",
+    "compiler_version",
     "compile_command",
     "compile_library",
     "load",
@@ -101,6 +102,11 @@ def _compiler_id(cc: str) -> str:
     except (OSError, subprocess.SubprocessError) as e:
         raise NativeUnavailable(f"C compiler {path} cannot be run: {e}") from None
     return f"{path}\n{ver}"
+
+
+def compiler_version(cc: str | None = None) -> str:
+    """The first line of ``cc --version`` (default :data:`COMPILER`). Raises :class:`NativeUnavailable`."""
+    return _compiler_id(cc or COMPILER).splitlines()[1].strip()
 
 
 def compile_command(

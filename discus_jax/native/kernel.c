@@ -36,6 +36,15 @@
  * stops when all its lanes are parked.
  * Compiled with DISCUS_DOUBLE for float64 (libm atan2/sin), without for float32
  * (vectorizable atan and sin polynomials, about 1 ulp).
+ *
+ * Vectorization (float32): each step variant is a few loops over the lanes that the compiler
+ * vectorizes (tests/test_native_build.py checks gcc's report for AVX2, AVX-512 and NEON):
+ * branch-free lane bodies (selects, computed both ways, which -fno-trapping-math lets gcc
+ * if-convert without AVX-512 masks), the per-lane table and grid reads as gathers, no loop
+ * inside a lane body (a non-uniform AoA grid is read through a cell index, grid_cell), and
+ * the rare flow-state split scalar, outside the vector passes. The results do not depend on
+ * the vector width: every operation is the scalar IEEE one (benchmarks/kernel_bits.py
+ * compares two builds bit for bit).
  */
 #include <float.h>
 #include <math.h>
@@ -187,7 +196,6 @@ ALWAYS_INLINE void put_lane(Lanes *S, int j, const Lane *L) {
 #undef PUT
 }
 
-
 /* Loop-invariant view of the lane tables (locals, so the table reads vectorize as gathers). */
 typedef struct {
     const real *tab;      /* [LANES, ts] */
@@ -201,9 +209,9 @@ typedef struct {
 } Tab;
 
 ALWAYS_INLINE Tab tab_view(const Ctx *C, const Block *B) {
-    Tab T = {B->tab,          C->grid,  C->gpad,          C->cbase,           C->ts,
-             C->A,            C->nv * C->A * 3, C->ncell, C->grid[0],         C->grid[C->A - 1],
-             C->grid[1] - C->grid[0], C->cscale};
+    Tab T = {.tab = B->tab, .grid = C->grid, .gpad = C->gpad, .cbase = C->cbase,
+             .ts = C->ts, .A = C->A, .boff = C->nv * C->A * 3, .ncell = C->ncell,
+             .g0 = C->grid[0], .gl = C->grid[C->A - 1], .dg = C->grid[1] - C->grid[0], .cscale = C->cscale};
     return T;
 }
 

@@ -28,9 +28,13 @@ compiler may assume about the floating-point environment:
 
 Never ``-ffast-math`` or any of its parts that change values (``-fassociative-math``,
 ``-freciprocal-math``, ``-ffinite-math-only``, ``-fno-signed-zeros``): the kernel relies
-on IEEE evaluation order (Kahan sums). ``benchmarks/kernel_bits.py`` checks bit for bit
-that a build gives what another (e.g. an earlier commit's) gives; ``tests/test_native_build.py``
-that every step variant's lane loop vectorizes for AVX2 and AVX-512 with these flags.
+on IEEE evaluation order (Kahan sums). The compilers' default contraction of a product and a
+sum into one fused multiply-add (gcc: ``-ffp-contract=fast``, clang: ``on``) is kept: a build
+for a CPU with FMA (``-march=native`` on AVX2, AVX-512 or ARMv8) and one without (plain
+``-O3`` on x86-64) differ in the last bits, as they always have. ``benchmarks/kernel_bits.py``
+checks bit for bit that a build gives what another (e.g. an earlier commit's) gives;
+``tests/test_native_build.py`` that every step variant's lane loops vectorize for AVX2,
+AVX-512 and NEON with these flags.
 A missing compiler or a failed build raises :class:`NativeUnavailable` with the reason.
 """
 

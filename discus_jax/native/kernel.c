@@ -466,21 +466,15 @@ ALWAYS_INLINE void close_lane(Block *B, int j) {
     B->step[j] += 1;
 }
 
-/* One step of lane j (throw_program's advance). Without hysteresis: the Lawson RK4 step and
- * the end derivative (the next k1), then the landing test. With hysteresis, the first of the
- * passes of a step: the start state is kept and the step taken with the old flow state; then
- * decide_lane sets the new state from |AoA|, split_lane redoes the step where it flips, and
- * close_lane takes the landing test. */
+/* One step of lane j (throw_program's advance; the start state is kept in B->s0 before it).
+ * Without hysteresis: the Lawson RK4 step and the end derivative (the next k1), then the
+ * landing test. With hysteresis, the first of the passes of a step: the step taken with the
+ * old flow state; then decide_lane sets the new state from |AoA|, split_lane redoes the step
+ * where it flips, and close_lane takes the landing test. */
 ALWAYS_INLINE void step_lane(const Ctx *C, Block *B, const Tab T, int j, const int aero, const int grid, const int spline,
                              const int hyst) {
     const int sep = B->sep[j];
     Lane L = get_lane(&B->s, j);
-    if (hyst) {
-        put_lane(&B->s0, j, &L);
-    } else { /* what the ground contact needs */
-        B->s0.px[j] = L.px, B->s0.py[j] = L.py, B->s0.pz[j] = L.pz;
-        B->s0.vx[j] = L.vx, B->s0.vy[j] = L.vy, B->s0.vz[j] = L.vz;
-    }
     advance_lane(C, B, T, j, &L, B->h[j], sep, aero, grid, spline, hyst);
     real alpha = end_deriv(C, B, T, j, &L, sep, aero, grid, spline, hyst);
     put_lane(&B->s, j, &L);
@@ -565,6 +559,13 @@ ALWAYS_INLINE void no_split(const Ctx *C, Block *B, const Tab T) { (void)C, (voi
                      const real *restrict gpad, const int32_t *restrict cbase) {                             \
         Tab T = tab_view(C, B);                                                                              \
         T.tab = tab, T.grid = grid, T.gpad = gpad, T.cbase = cbase;                                          \
+        if (HYST)                                                                                            \
+            memcpy(&B->s0, &B->s, sizeof(Lanes));                                                            \
+        else { /* what the ground contact needs */                                                           \
+            memcpy(B->s0.px, B->s.px, sizeof B->s.px), memcpy(B->s0.py, B->s.py, sizeof B->s.py);            \
+            memcpy(B->s0.pz, B->s.pz, sizeof B->s.pz), memcpy(B->s0.vx, B->s.vx, sizeof B->s.vx);            \
+            memcpy(B->s0.vy, B->s.vy, sizeof B->s.vy), memcpy(B->s0.vz, B->s.vz, sizeof B->s.vz);            \
+        }                                                                                                    \
         for (int j = 0; j < LANES; j++) step_lane(C, B, T, j, AERO, GRID, SPLINE, HYST);                     \
         if (HYST) {                                                                                          \
             int flips = 0;                                                                                   \

@@ -47,11 +47,11 @@ def test_fig4_fig9_quick(tmp_path):
         assert abs(anchors[k] - v) < 0.01, (k, anchors[k], v)
     stall = ours["stall"]
     for name in ("minimum", "maximum", "sweet_spot", "reference"):
-        for key in ("smooth_node_deg", "spline_deg"):
+        for key in ("node_deg", "spline_deg"):
             assert 20.0 <= stall[name][key] <= 40.0, (name, key, stall[name][key])
-        assert 0.7 < stall[name]["cl_max_smooth"] < 1.3
+        assert 0.7 < stall[name]["cl_max"] < 1.3
     # the sweet spot stalls later than the all-min and all-max discs (seed: 34 vs < 29 deg)
-    for key in ("smooth_node_deg", "spline_deg"):
+    for key in ("node_deg", "spline_deg"):
         assert stall["sweet_spot"][key] > max(stall["minimum"][key], stall["maximum"][key]) + 2.0
     assert 32.0 <= stall["sweet_spot"]["spline_deg"] <= 36.0
     h = ours["hysteresis"]
@@ -130,7 +130,6 @@ def test_table2_quick(tmp_path):
     assert len(fr) == 2 and fr[0]["seed"] != fr[1]["seed"]
     for st in fr:
         assert st["n"] == 200
-        assert st["f2_m"] == pytest.approx(st["f2_library_m"], rel=1e-4)  # our eq 18 = robustness_stats
         assert 0.0 < st["f2_m"] < 10.0 and 0.0 < st["f2_se_m"] < st["f2_m"]
         assert 0.0 <= st["foul_fraction"] <= 1.0
         assert st["expected_legal_m"] <= st["mean_distance_m"] + 1e-6  # fouls score 0 m

@@ -48,6 +48,9 @@ from ..variables import Conditions
 from . import build
 from .build import NativeUnavailable
 
+#: Rows the JAX side of a call is padded to a multiple of (a whole number of vectors at any width).
+_ROWS = 32
+
 __all__ = [
     "NativeUnavailable",
     "native_available",
@@ -278,9 +281,15 @@ def native_flight(
     build.load(_precision(x.dtype))  # fail here, outside the callback, if it cannot be built
     check_t_max(t_max)
     check_steps(solver, t_max)
-    y0, prm, maxs, curves, cost, alpha0, resolved = jax.vmap(
-        lambda xi: _throw_arrays(xi, conditions, aero, solver, t_max)
-    )(x)
+    b = x.shape[0]
+    # The JAX side runs on whole vectors of rows (copies of row 0 appended): without AVX-512's masked
+    # remainder, XLA rounds the last rows of a batch differently (FMA contraction), so the same design
+    # at two batch positions would get other bits (seen on AVX2: an identical candidate's F2 moved).
+    pad = (-b) % _ROWS
+    x_all = jnp.concatenate([x, jnp.broadcast_to(x[:1], (pad, x.shape[1]))]) if pad else x
+    y0, prm, maxs, curves, cost, alpha0, resolved = jax.tree_util.tree_map(
+        lambda a: a[:b], jax.vmap(lambda xi: _throw_arrays(xi, conditions, aero, solver, t_max))(x_all)
+    )
     dtype = x.dtype
     grid = jnp.asarray(aero.table.aoa_deg, dtype)
     spline = bool(aero.enabled and _aero.prepare(aero, jnp.zeros(14, dtype)).rising_d2 is not None)
@@ -302,7 +311,11 @@ def native_flight(
         run, shapes, floats[0], floats[1], maxs, floats[2], floats[3], floats[4], vmap_method="broadcast_all"
     )
     out = jax.lax.bitcast_convert_type(out_bits, dtype)
+    if pad:  # the outputs' arithmetic on whole vectors too
+        out = jnp.concatenate([out, jnp.broadcast_to(out[:1], (pad, *out.shape[1:]))])
+        alpha0, resolved = (jnp.concatenate([a, jnp.broadcast_to(a[:1], (pad,))]) for a in (alpha0, resolved))
     landed = out[:, 0] > 0.5
     ok = resolved & jnp.isfinite(out[:, 4])
     fl = landing_outputs(conditions, landed, out[:, 1], out[:, 2], out[:, 3], out[:, 4], alpha0, None, ok)
+    fl = jax.tree_util.tree_map(lambda a: a[:b], fl)
     return (fl, steps) if with_steps else fl

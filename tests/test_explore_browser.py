@@ -112,11 +112,19 @@ def driver(server):
 
 
 CONSOLE: list = []
+# Chromium logs every 4xx answer as a network error; these are the ones the tests ask for
+# (an out-of-range value: 422; the malformed POST: 400). Anything else is an error of the page.
+ASKED_FOR = re.compile(
+    r"^http://[\d.:]+/api/(throw|robustness|sensitivity) - Failed to load resource: the server responded with a "
+    r"status of (400 \(Bad Request\)|422 \(Unprocessable Entity\))$"
+)
 
 
 def console(d):
-    """Browser console errors so far (SEVERE), kept for the last test."""
-    CONSOLE.extend(e for e in d.get_log("browser") if e["level"] == "SEVERE")
+    """Browser console errors so far (SEVERE), but for the 4xx answers the tests ask for."""
+    for e in d.get_log("browser"):
+        if e["level"] == "SEVERE" and not (e.get("source") == "network" and ASKED_FOR.match(e["message"])):
+            CONSOLE.append(e)
     return CONSOLE
 
 

@@ -146,6 +146,8 @@ MALFORMED = [
     ("POST", "/api/throw", json.dumps({"design": design(), "conditions": {"gravity": 3}}).encode(), 400),
     ("POST", "/api/throw", json.dumps({"design": design(), "conditions": []}).encode(), 400),
     ("POST", "/api/refine", json.dumps({"design": design(), "fixed": ["spin"]}).encode(), 400),
+    ("POST", "/api/throw", json.dumps({"design": design() | {"gamma": 10**400}}).encode(), 400),
+    ("POST", "/api/throw", b'{"design": ' + b"[" * 5000 + b"]" * 5000 + b"}", 400),
     ("POST", "/api/nothing", b"{}", 404),
     ("GET", "/api/throw", None, 405),
     ("POST", "/api/meta", b"{}", 405),
@@ -184,6 +186,23 @@ def test_broken_http_gets_a_json_error(server):
         assert b"application/json" in head
         assert "error" in json.loads(payload)
     assert request(server, "GET", "/api/meta")[0] == 200
+
+
+def test_ipv6_loopback():
+    try:
+        srv = make_server(Engine(), host="::1", port=0)
+    except OSError:
+        pytest.skip("no IPv6 loopback here")
+    t = threading.Thread(target=srv.serve_forever, kwargs={"poll_interval": 0.1}, daemon=True)
+    t.start()
+    try:
+        assert srv.url.startswith("http://[::1]:")
+        conn = http.client.HTTPConnection("::1", srv.server_address[1], timeout=30)
+        conn.request("GET", "/api/meta")
+        assert conn.getresponse().status == 200
+    finally:
+        srv.shutdown()
+        srv.server_close()
 
 
 def test_robustness_is_fresh_and_the_command_lines(server, capsys):

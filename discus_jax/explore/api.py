@@ -47,6 +47,8 @@ def parse_body(raw: bytes) -> dict:
         obj = json.loads(raw.decode("utf-8"))
     except (UnicodeDecodeError, ValueError) as e:
         raise ApiError(400, f"the request body is not JSON ({e})") from None
+    except RecursionError:
+        raise ApiError(400, "the request body is nested too deeply") from None
     if not isinstance(obj, dict):
         raise ApiError(400, f"the request body must be a JSON object, not {type(obj).__name__}")
     return obj
@@ -56,7 +58,10 @@ def number(value, where: str, field: str | None = None) -> float:
     """A JSON number (NaN and infinities pass: the library's range check names them)."""
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ApiError(400, f"{where}: expected a number, got {json.dumps(value)[:40]}", field or where)
-    return float(value)
+    try:
+        return float(value)
+    except OverflowError:  # a JSON integer beyond float's range
+        raise ApiError(400, f"{where}: {str(value)[:20]}... is too large a number", field or where) from None
 
 
 def field_of(message: str) -> str | None:

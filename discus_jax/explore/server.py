@@ -26,6 +26,7 @@ import itertools
 import json
 import math
 import mimetypes
+import socket
 import sys
 import threading
 import time
@@ -55,6 +56,9 @@ def _clean(obj):
     return obj
 
 
+_KEEP_JOBS = 20
+
+
 class _Refinements:
     """The refine jobs: one runs at a time; each keeps its progress and then its result or error."""
 
@@ -72,6 +76,8 @@ class _Refinements:
             job_id = str(next(self._ids))
             job = {"job": job_id, "state": "running", "started": time.time(), "progress": {"phase": "starting"}}
             self._jobs[job_id] = job
+            for old in list(self._jobs)[:-_KEEP_JOBS]:  # the results of the last few are kept
+                del self._jobs[old]
 
         def progress(info):
             job["progress"] = info
@@ -105,6 +111,8 @@ class ExploreServer(http.server.ThreadingHTTPServer):
     allow_reuse_address = True
 
     def __init__(self, address, engine: Engine, run: RunFolder | None = None, *, quiet: bool = True):
+        if ":" in str(address[0]):
+            self.address_family = socket.AF_INET6
         super().__init__(address, _Handler)
         self.engine, self.run, self.quiet = engine, run, quiet
         self.refinements = _Refinements()
@@ -114,7 +122,7 @@ class ExploreServer(http.server.ThreadingHTTPServer):
     @property
     def url(self) -> str:
         host, port = self.server_address[:2]
-        return f"http://{host}:{port}/"
+        return f"http://[{host}]:{port}/" if ":" in str(host) else f"http://{host}:{port}/"
 
     def meta(self) -> dict:
         e, run = self.engine, self.run

@@ -238,7 +238,7 @@
       scene: {
         xaxis: { title: { text: L.x }, range: [0, len] },
         // (X, Y, height) is left-handed: a reversed Y keeps the picture unmirrored (as plots.py does)
-        yaxis: { title: { text: "Y [m] (thrower's right)" }, range: [35, -35] },
+        yaxis: { title: { text: `${L.y} (thrower's right)` }, range: [35, -35] },
         zaxis: { title: { text: L.height }, range: [0, top] },
         aspectmode: "manual", aspectratio: { x: 2.0, y: 0.8, z: 0.45 },
         camera: { eye: { x: -1.5, y: -1.5, z: 0.6 } },
@@ -247,7 +247,7 @@
     const lt = {
       title: { text: "top view, from above", font: { size: 13 }, x: 0.02, xanchor: "left" }, margin, showlegend: false, uirevision: "keep",
       xaxis: { title: { text: L.x }, range: [-2, len] },
-      yaxis: { title: { text: "Y [m] (thrower's right, down)" }, range: [35, -35], scaleanchor: "x" },
+      yaxis: { title: { text: `${L.y} (thrower's right, down)` }, range: [35, -35], scaleanchor: "x" },
     };
     const ls = {
       title: { text: "side view", font: { size: 13 }, x: 0.02, xanchor: "left" }, margin, showlegend: false, uirevision: "keep",
@@ -340,9 +340,11 @@
 
   // ------------------------------------------------------------------ the run's front
 
+  // the members with both numbers (all, for a run of discus-jax optimize), in the order of pareto.csv
+  const plotted = () => state.meta.run.members.filter((p) => p.distance_m !== null && p.f2_m !== null);
+
   function drawFront() {
-    const run = state.meta.run;
-    const m = run.members;
+    const m = plotted();
     const L = state.meta.labels;
     const sel = state.selected;
     const traces = [{
@@ -376,9 +378,11 @@
     if (!layer) return;
     const first = layer.querySelector(".trace");
     if (!first) return;
+    const m = plotted();
     first.querySelectorAll("path.point").forEach((p, i) => {
-      p.setAttribute("data-member", String(i));
-      if (i === state.selected) p.setAttribute("data-selected", "true"); else p.removeAttribute("data-selected");
+      const k = m[i].member;
+      p.setAttribute("data-member", String(k));
+      if (k === state.selected) p.setAttribute("data-selected", "true"); else p.removeAttribute("data-selected");
     });
   }
 
@@ -498,7 +502,7 @@
       tagFront();
       $("front").on("plotly_click", (ev) => {
         const p = ev.points && ev.points[0];
-        if (p && p.curveNumber === 0) selectMember(p.pointIndex);
+        if (p && p.curveNumber === 0) selectMember(plotted()[p.pointIndex].member);
       });
       if (meta.defaults.run_design) { start = meta.defaults.run_design; state.selected = run.sweet_index; }
     }

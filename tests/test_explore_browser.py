@@ -250,10 +250,15 @@ def test_response_times(driver):
     moves = np.linspace(32.0, 44.0, 30)
     js = """const s = document.getElementById('gamma_slider'); s.value = arguments[0];
     s.dispatchEvent(new Event('input')); return window.explore.state.seq;"""
+    # the sensitivity (seconds of work once the design rests 1.5 s) is held back, so that the
+    # slider's answers are timed alone; it would share the two cores with them
+    driver.execute_script("window.explore.holdSensitivity = true")
+    wait(driver, "return !window.explore.chan.sens.busy", 600)
     n0 = driver.execute_script("return [window.explore.stats.throw.length, window.explore.stats.robust.length]")
     for g in moves:
         driver.execute_script(js, float(g))
         settle(driver)
+    driver.execute_script("window.explore.holdSensitivity = false")
     stats = driver.execute_script("return window.explore.stats")
     t, r = np.array(stats["throw"][n0[0] :]), np.array(stats["robust"][n0[1] :])
     ts, rs = np.array(stats["server"]["throw"][n0[0] :]), np.array(stats["server"]["robust"][n0[1] :])

@@ -2,7 +2,8 @@
 //
 // Each kind of answer (throw, robustness, sensitivity) has one request in flight at most;
 // inputs that arrive meanwhile are sent as one request when it returns (the latest values),
-// so the page follows a dragged slider without a queue. Timings (input -> figures drawn)
+// so the page follows a dragged slider without a queue. The F2 figures are asked for once
+// the throw has answered, so that the two do not share the cores. Timings (input -> figures drawn)
 // are kept in window.explore.stats for the tests.
 "use strict";
 (() => {
@@ -104,16 +105,17 @@
     state.t[state.seq] = performance.now();
     for (const id of ["expected_legal", "f2", "foul_fraction"]) $(id).classList.add("stale");
     $("sensitivity").classList.add("stale");
-    request("throw");
-    request("robust");
+    request("throw");  // then the F2 figures (renderThrow): on two cores the throw goes first
     clearTimeout(state.sensTimer);
-    state.sensTimer = setTimeout(() => request("sens"), 1500);  // once the design rests: it takes seconds
+    // once the design rests: it takes seconds, on the cores the sliders use (hold: for timing them alone)
+    state.sensTimer = setTimeout(() => !window.explore.holdSensitivity && request("sens"), 1500);
   }
 
   // ------------------------------------------------------------------ requests, one in flight per kind
 
   const URL = { throw: "/api/throw", robust: "/api/robustness", sens: "/api/sensitivity" };
   const chan = { throw: {}, robust: {}, sens: {} };
+  window.explore.chan = chan;
 
   function request(kind) {
     const c = chan[kind];
@@ -159,6 +161,7 @@
       inputError(r.data);
       $("distance").classList.add("stale");
       done("throw", seq, false);
+      done("robust", seq, false);  // the same input error: no F2 figures for it
       return;
     }
     inputError(null);
@@ -175,6 +178,7 @@
     $("land_y").textContent = fmt(t.landed ? t.y_m : null, 2);
     $("throw_message").hidden = !t.message;
     $("throw_message").textContent = t.message || "";
+    request("robust");
     await window.ExploreViews.drawViews(t, state.meta, state.ghost);
     done("throw", seq, true, t.server_ms);
   }

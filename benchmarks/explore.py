@@ -1,6 +1,6 @@
 """The compute behind one answer of ``discus-jax explore``, by part (no browser, no HTTP).
 
-For ``--n`` release angles near the sweet spot (Table 2's design otherwise): the
+For ``--n`` release angles from 32 to 44 deg (Table 2's design otherwise, or a run's member): the
 ``while`` flight that picks the recording length, the recorded flight at each
 ``t_max`` of :data:`discus_jax.explore.engine.RECORD_T_MAX` and at the default, the
 whole :meth:`Engine.throw` and :meth:`Engine.robustness` (1,000 fresh throws through
@@ -9,6 +9,7 @@ percentile [ms] with the machine and its load average; the page's end-to-end tim
 are the browser test's (``pytest -s tests/test_explore_browser.py``).
 
     python benchmarks/explore.py --n 30
+    python benchmarks/explore.py --run tests/data/explore_run --member 0
 """
 
 from __future__ import annotations
@@ -52,9 +53,16 @@ def timed(fn, xs) -> np.ndarray:
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--n", type=int, default=30, help="release angles (default 30)")
+    p.add_argument("--run", default=None, help="a run folder: start from its member --member instead of Table 2")
+    p.add_argument("--member", type=int, default=0, help="row of the run's pareto.csv (default 0)")
     args = p.parse_args()
     eng, cond = Engine(), dj.Conditions()
-    xs = [dj.design(gamma=float(g)) for g in np.linspace(32.0, 44.0, args.n)]
+    base = dj.design()
+    if args.run:
+        from discus_jax.explore.runfolder import load_run
+
+        base = load_run(args.run).designs[args.member]
+    xs = [np.where(np.arange(14) == 0, g, base) for g in np.linspace(32.0, 44.0, args.n)]
     xj = [jnp.asarray(x, jnp.float64) for x in xs]
     t0 = time.perf_counter()
     eng.warm(sensitivity=False)
@@ -68,7 +76,9 @@ def main() -> None:
     rows.append(("Engine.robustness (POST /api/robustness)", timed(lambda x: eng.robustness(x, cond), xs)))
     load = os.getloadavg()
     print(f"{cpu_model()}, {os.cpu_count()} cores; load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f}")
-    print(f"{args.n} designs, flight times {ft.min():.2f}-{ft.max():.2f} s")
+    print(
+        f"{args.n} designs ({'member ' + str(args.member) + ' of ' + args.run if args.run else 'Table 2'}, gamma 32-44 deg), flight times {ft.min():.2f}-{ft.max():.2f} s"
+    )
     print(f"{'part':45s} {'median':>9s} {'95th pct':>9s}")
     for name, ms in rows:
         print(f"{name:45s} {np.median(ms):7.1f} ms {np.percentile(ms, 95):7.1f} ms")

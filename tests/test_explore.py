@@ -314,3 +314,12 @@ def test_refine_job_shows_before_and_after(server):
         time.sleep(0.5)
     assert s["state"] == "failed" and s["error"].startswith("--gamma = 70 deg: refine keeps the design in the GA range")
     assert s["field"] == "gamma"
+
+
+def test_explore_is_a_command_with_its_help(capsys):
+    with pytest.raises(SystemExit) as e:
+        main(["explore", "--help"])
+    out = capsys.readouterr().out
+    assert e.value.code == 0 and "usage: discus-jax explore" in out
+    for flag in ("--run", "--port", "--host", "--no-browser"):
+        assert flag in out

@@ -246,7 +246,10 @@ def test_malformed_post_gets_a_json_error_and_the_server_goes_on(driver):
 
 
 def test_response_times(driver):
-    """30 slider moves of the release angle: input -> distance and views drawn, and -> F2 figures."""
+    """30 slider moves of the release angle (Table 2's design otherwise): input -> distance and views
+    drawn, and -> F2 figures."""
+    driver.find_element("id", "reset_table2").click()
+    settle(driver)
     moves = np.linspace(32.0, 44.0, 30)
     js = """const s = document.getElementById('gamma_slider'); s.value = arguments[0];
     s.dispatchEvent(new Event('input')); return window.explore.state.seq;"""

@@ -56,10 +56,11 @@ window.ExploreViews = (() => {
       top2.push({ type: "scatter", mode: "lines", name: g.name, x: gt.x, y: gt.y, line: { color: GHOST, width: 2, dash: "dash" } });
       side.push({ type: "scatter", mode: "lines", name: g.name, x: gt.x, y: gt.height, line: { color: GHOST, width: 2, dash: "dash" } });
     }
-    const margin = { l: 55, r: 10, t: 30, b: 45 };
+    const margin = { l: 55, r: 30, t: 30, b: 45 };
+    const modebar = { orientation: "v" };  // beside the plot, not over its title
     const cfg = { displaylogo: false, responsive: true };
     const l3 = {
-      title: { text: "3-D view", font: { size: 13 }, x: 0.02, xanchor: "left" }, margin: { l: 0, r: 0, t: 30, b: 0 }, showlegend: false, uirevision: "keep",
+      title: { text: "3-D view", font: { size: 13 }, x: 0.02, xanchor: "left" }, margin: { l: 0, r: 0, t: 30, b: 0 }, showlegend: false, uirevision: "keep", modebar,
       scene: {
         xaxis: { title: { text: L.x }, range: [0, len] },
         // (X, Y, height) is left-handed: a reversed Y keeps the picture unmirrored (as plots.py does)
@@ -70,12 +71,12 @@ window.ExploreViews = (() => {
       },
     };
     const lt = {
-      title: { text: "top view, from above (the thrower's right is down)", font: { size: 13 }, x: 0.02, xanchor: "left" }, margin, showlegend: false, uirevision: "keep",
+      title: { text: "top view, from above (the thrower's right is down)", font: { size: 13 }, x: 0.02, xanchor: "left" }, margin, modebar, showlegend: false, uirevision: "keep",
       xaxis: { title: { text: L.x }, range: [-2, len] },
       yaxis: { title: { text: L.y }, range: [35, -35], scaleanchor: "x" },
     };
     const ls = {
-      title: { text: "side view", font: { size: 13 }, x: 0.02, xanchor: "left" }, margin, showlegend: false, uirevision: "keep",
+      title: { text: "side view", font: { size: 13 }, x: 0.02, xanchor: "left" }, margin, modebar, showlegend: false, uirevision: "keep",
       xaxis: { title: { text: L.x }, range: [-2, len] }, yaxis: { title: { text: L.height }, range: [0, top] },
     };
     return Promise.all([

@@ -2,7 +2,7 @@
 
 The page's numbers are the command line's: a throw's outputs equal ``discus-jax simulate``'s,
 F2 equals ``discus-jax robustness --seed S`` for the seed the page reports, the expected
-legal distance equals :func:`discus_jax.refine.fresh_evaluation`'s on the same throws,
+legal distance equals ``discus-jax robustness``'s on the same throws,
 out-of-range values get the command line's message, and malformed requests get JSON
 errors while the server keeps answering. (The browser tests are in test_explore_browser.py.)
 """
@@ -215,23 +215,20 @@ def test_robustness_is_fresh_and_the_command_lines(server, capsys):
     assert a["f2_m"]["value"] == pytest.approx(ref["f2_m"], abs=1e-9)
     assert a["mean_distance_m"]["value"] == pytest.approx(ref["mean_distance_m"], abs=1e-9)
     assert a["foul_fraction"]["value"] == pytest.approx(ref["foul_fraction"], abs=1e-12)
-    # the expected legal distance (a foul scores 0 m), by the library's own out-of-sample estimate
-    sim = dj.make_batch_simulator(dj.Conditions(), dtype=jnp.float64)
-    fe = dj.refine.fresh_evaluation(
-        dj.refine.ExpectedLegal(), dj.design(chi=14)[None], sim, jax.random.key(a["seed"]), n=1000, n_boot=20
-    )
+    # the expected legal distance (a foul scores 0 m): the command line's too
     assert 0 < a["foul_fraction"]["value"] < 1
-    assert a["expected_legal_m"]["value"] == pytest.approx(fe.stats[0]["expected_legal"].value, abs=1e-9)
+    assert a["expected_legal_m"]["value"] == pytest.approx(ref["expected_legal_m"], abs=1e-9)
+    assert a["expected_legal_m"]["se"] == pytest.approx(ref["expected_legal_se_m"], abs=1e-9)
     assert a["expected_legal_m"]["value"] < a["mean_distance_m"]["value"]
     assert a["expected_legal_m"]["se"] > 0 and a["f2_m"]["se"] > 0
 
 
 def test_sensitivity_is_the_librarys(server):
-    """The page's table is discus_jax.sensitivity.sensitivity's (the gradient flown with a shorter t_max)."""
+    """The page's table is discus_jax.sensitivity's (the gradient flown with a shorter t_max)."""
     eng, cond = server.engine, dj.Conditions()
     x = dj.design(gamma=40)
     page = eng.sensitivity(x, cond, seed=7)
-    lib = dj.sensitivity.sensitivity(x, eng._batch.get(cond), cond, key=jax.random.key(7), n=200, m=20)
+    lib = dj.sensitivity(x, eng._batch.get(cond), cond, key=jax.random.key(7), n=200, m=20)
     assert page["distance_m"] == pytest.approx(lib.distance, abs=1e-9)
     assert [r["name"] for r in page["rows"]] == [dj.NAMES[i] for i in lib.order]
     for r, i in zip(page["rows"], lib.order):

@@ -1,10 +1,10 @@
 """The explorer's one door into discus-jax: every call from the page's server into the library.
 
 Only these public names are used (so that a restructuring of the package re-points
-this one file): :func:`discus_jax.simulate` (one throw; ``loop="while"`` for its
+this one file): :func:`discus_jax.simulate` (one throw; ``loop=While()`` for its
 outputs, ``record=True`` for the trajectory), :func:`discus_jax.make_batch_simulator`,
-:func:`discus_jax.make_robust_evaluator`, :func:`discus_jax.sensitivity.sensitivity`,
-:func:`discus_jax.refine.refine` with :class:`discus_jax.RefineConfig`, and
+:func:`discus_jax.make_robust_evaluator`, :func:`discus_jax.sensitivity`,
+:func:`discus_jax.refine` with :class:`discus_jax.RefineConfig`, and
 :mod:`discus_jax.variables` (``VARIABLES``, ``NAMES``, ``SWEET_SPOT``, ``GA_LOW``,
 ``GA_HIGH``, ``validate_design``, ``Conditions.validate``, ``InputError``, ``as_dict``).
 
@@ -16,12 +16,10 @@ what ``discus-jax simulate`` / ``robustness`` / ``sensitivity`` print):
   flies; its length is ``t_max`` over the smallest step, so the trajectory is recorded
   with the shortest ``t_max`` of :data:`RECORD_T_MAX` that the throw's flight time (from
   a ``while`` flight, a few ms) fits in: the same steps, a shorter tail of dead steps.
-* :meth:`Engine.robustness`: F2 (eq 18), mean distance and foul fraction with their
-  standard errors from the robust evaluator on ``n`` fresh perturbed throws (a new seed
-  per call, returned, so ``discus-jax robustness --seed S`` repeats it), and the
-  expected legal distance (a foul scores 0 m) from the batch simulator on the same
-  perturbations, which :func:`_perturbations` draws as the evaluator's ``mc`` sampler
-  does; the two are checked to agree (the mean distance of both) before it is reported.
+* :meth:`Engine.robustness`: F2 (eq 18), mean distance, the expected legal distance (a foul
+  scores 0 m) and the foul fraction with their standard errors from the robust evaluator on
+  ``n`` fresh perturbed throws (a new seed per call, returned, so ``discus-jax robustness
+  --seed S`` repeats it).
 * :meth:`Engine.sensitivity`, :meth:`Engine.refine`: the library's, with a fresh seed.
 
 Conditions are an argument of the compiled single-throw functions (a pytree), so a
@@ -94,13 +92,6 @@ def _cond_key(c: V.Conditions) -> tuple:
     )
 
 
-def _perturbations(key, n: int) -> np.ndarray:
-    """``δ: float[n, 14]`` in [-1, 1]: the robust evaluator's ``mc`` draw for one candidate
-    (``2 U - 1``, ``U`` uniform of shape ``(1, n, 14)`` from ``key``)."""
-    u = jax.random.uniform(key, (1, n, len(V.NAMES)), jnp.float64)
-    return np.asarray(2.0 * u - 1.0)[0]
-
-
 class _Cache:
     """A few objects built per conditions (batch simulators, evaluators), least recently used dropped."""
 
@@ -136,7 +127,7 @@ class Engine:
     Args:
         conditions: the conditions the page starts from (a run's, or the seed's).
         n_robust: perturbed throws behind F2 and the expected legal distance.
-        sens_n, sens_m: :func:`discus_jax.sensitivity.sensitivity`'s ``n`` and ``m``
+        sens_n, sens_m: :func:`discus_jax.sensitivity`'s ``n`` and ``m``
             (``discus-jax sensitivity``'s defaults).
         refine_steps, refine_samples: the refine button's optimizer steps and SAA set.
     """
@@ -154,7 +145,7 @@ class Engine:
         self.conditions = (conditions or V.Conditions()).validate()
         self.n_robust, self.sens_n, self.sens_m = int(n_robust), int(sens_n), int(sens_m)
         self.refine_steps, self.refine_samples = int(refine_steps), int(refine_samples)
-        self._fly = jax.jit(lambda x, c: discus_jax.simulate(x, c, loop="while"))
+        self._fly = jax.jit(lambda x, c: discus_jax.simulate(x, c, loop=discus_jax.While()))
         self._rec = {t: jax.jit(lambda x, c, t=t: _record(x, c, t)) for t in (*RECORD_T_MAX, None)}
         self._batch = _Cache(lambda c: discus_jax.make_batch_simulator(c, dtype=jnp.float64))
         self._robust = _Cache(lambda c: discus_jax.make_robust_evaluator(c, n=self.n_robust, dtype=jnp.float64))
@@ -263,14 +254,7 @@ class Engine:
         n = self.n_robust
         x = np.asarray(x, float)
         r = self._robust.get(cond)(jnp.asarray(x[None], jnp.float64), key)
-        half = np.array([v.mc_half_width for v in V.VARIABLES])
-        fl = self._batch.get(cond)(x[None] + _perturbations(key, n) * half)
-        landed, in_sector = np.asarray(fl.landed, bool), np.asarray(fl.in_sector, bool)
-        dist = np.asarray(fl.distance, float)
-        fd = np.where(landed, dist, 0.0)
-        legal = np.where(in_sector, dist, 0.0)
         f2 = float(r.f2[0])
-        same = bool(abs(float(fd.mean()) - float(r.mean_distance[0])) <= 1e-6 * max(1.0, abs(float(fd.mean()))))
         out = {
             "seed": seed,
             "n": n,
@@ -279,24 +263,18 @@ class Engine:
             "f2_m": {"value": _num(f2), "se": _num(r.f2_se[0])},
             "mean_distance_m": {"value": _num(r.mean_distance[0]), "se": _num(r.mean_distance_se[0])},
             "foul_fraction": {"value": _num(r.foul_fraction[0]), "se": _num(r.foul_fraction_se[0])},
-            "expected_legal_m": (
-                {"value": float(legal.mean()), "se": float(legal.std(ddof=1) / math.sqrt(n))} if same else None
-            ),
+            "expected_legal_m": {"value": _num(r.expected_legal[0]), "se": _num(r.expected_legal_se[0])},
             "message": None,
         }
         if not math.isfinite(f2):
             out["message"] = "the candidate or some of its perturbed throws " + NOT_RESOLVED
-        elif not same:
-            out["message"] = (
-                "the expected legal distance is not shown: the evaluator's perturbations were not reproduced"
-            )
         out["server_ms"] = (time.perf_counter() - t0) * 1e3
         return out
 
     # ------------------------------------------------------------------ sensitivity
 
     def sensitivity(self, x, cond: V.Conditions, seed: int | None = None) -> dict:
-        """:func:`discus_jax.sensitivity.sensitivity` at ``x``: per variable, the distance change for an
+        """:func:`discus_jax.sensitivity` at ``x``: per variable, the distance change for an
         error of ∓ its MC half-width alone (simulated) and its share of the spread of distance."""
         t0 = time.perf_counter()
         seed = new_seed() if seed is None else int(seed)
@@ -305,9 +283,9 @@ class Engine:
         t_grad = self._record_t_max(self._fly(jnp.asarray(x, jnp.float64), cond))
         sim, key = self._batch.get(cond), jax.random.key(seed)
         if t_grad is None:
-            s = discus_jax.sensitivity.sensitivity(x, sim, cond, key=key, n=self.sens_n, m=self.sens_m)
+            s = discus_jax.sensitivity(x, sim, cond, key=key, n=self.sens_n, m=self.sens_m)
         else:
-            s = discus_jax.sensitivity.sensitivity(
+            s = discus_jax.sensitivity(
                 x, sim, cond, key=key, n=self.sens_n, m=self.sens_m, t_max=RECORD_T_MAX[-1]
             )
         share_l, share_s = s.share_linear, s.share_oat
@@ -341,7 +319,7 @@ class Engine:
     # ------------------------------------------------------------------ refine
 
     def refine(self, x, cond: V.Conditions, fixed=(), progress: Callable[[dict], None] | None = None) -> dict:
-        """Refine ``x`` for the expected legal distance (:func:`discus_jax.refine.refine`, Adam,
+        """Refine ``x`` for the expected legal distance (:func:`discus_jax.refine`, Adam,
         ``refine_steps`` steps on ``refine_samples`` perturbed throws), then fly the start and the
         end and estimate both on the same fresh perturbed throws (paired)."""
         t0 = time.perf_counter()
@@ -362,7 +340,7 @@ class Engine:
             if progress is not None:
                 progress({"phase": "step", "step": k + 1, "steps": steps, "distance_m": _num(aux.get("distance"))})
 
-        res = discus_jax.refine.refine(x, cond, None, cfg, fixed=fixed_mask, progress=on_step)
+        res = discus_jax.refine(x, cond, None, cfg, fixed=fixed_mask, progress=on_step)
         if progress is not None:
             progress({"phase": "evaluating", "step": steps, "steps": steps})
         x1 = np.asarray(res.x_end, float)

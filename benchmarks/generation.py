@@ -27,7 +27,7 @@ generation by ``run_optimization``). The 700-generation run is extrapolated as
 wall time.
 
 Two CPU devices are forced, as in ``throughput.py``. JSON goes to
-``benchmarks/results/generation_<host>.json`` (``..._full.json`` with ``--full``).
+``benchmarks/results/generation_<vector ISA>.json`` (``..._full.json`` with ``--full``).
 """
 
 from __future__ import annotations
@@ -38,7 +38,6 @@ use_cpu_devices(2)
 
 import argparse  # noqa: E402
 import os  # noqa: E402
-import platform  # noqa: E402
 import resource  # noqa: E402
 import statistics  # noqa: E402
 import sys  # noqa: E402
@@ -47,7 +46,7 @@ import time  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 import jax  # noqa: E402
-from machine import machine_info, write_json  # noqa: E402
+from machine import machine_info, result_tag, write_json  # noqa: E402
 
 from discus_jax.optimization import PRESETS, OptimizeConfig, Optimizer, run_optimization  # noqa: E402
 from discus_jax.optimization.runner import front_metrics  # noqa: E402
@@ -82,7 +81,7 @@ def main(argv=None):
     a = ap.parse_args(argv)
 
     paper = PRESETS["paper"]
-    host = platform.node() or "host"
+    host = result_tag()
     info = machine_info()
     print(
         f"== machine: {info['host']}  {info['cpu_model']}  cores {info['cpu_count']}  jax {info['jax']}  "

@@ -33,7 +33,7 @@ wobbling strongly). The hysteresis variants' coverage is shown by how many throw
 moves (against the same variant without it).
 
 With ``--time``: each build's CPU-ns per throw-step per variant (one thread, best of 3).
-Exits 1 if any output differs. Writes JSON (default ``benchmarks/results/kernel_bits_<host>.json``).
+Exits 1 if any output differs. Writes JSON (default ``benchmarks/results/kernel_bits_<vector ISA>.json``).
 """
 
 from __future__ import annotations
@@ -42,7 +42,6 @@ import argparse
 import dataclasses
 import importlib.util
 import os
-import platform
 import shlex
 import subprocess
 import sys
@@ -62,7 +61,7 @@ ROOT = HERE.parent
 sys.path.insert(0, str(HERE))
 sys.path.insert(0, str(ROOT / "tests"))
 import aero_tables  # noqa: E402
-from machine import machine_info, write_json  # noqa: E402
+from machine import machine_info, result_tag, write_json  # noqa: E402
 
 from discus_jax import aero, native, variables  # noqa: E402
 from discus_jax.native import build  # noqa: E402
@@ -268,7 +267,7 @@ def main(argv=None):
                 )
     res["total_differing_throws"] = total_diff
     res["loadavg_end"] = list(os.getloadavg())
-    out = a.out or HERE / "results" / f"kernel_bits_{platform.node() or 'host'}.json"
+    out = a.out or HERE / "results" / f"kernel_bits_{result_tag()}.json"
     write_json(out, res)
     print(f"{total_diff} throws differ in all; wrote {out}")
     return 1 if total_diff else 0

@@ -125,9 +125,19 @@ def machine_info() -> dict:
     }
 
 
+def result_tag() -> str:
+    """The name a result carries by default: the CPU's vector ISA (``avx2``, ``avx512f``, ``neon``...),
+    so that results of machines of other kinds sit side by side instead of replacing each other."""
+    return vector_isa()["vector_isa"] or platform.machine() or "cpu"
+
+
 def write_json(path: Path, res: dict, default=float) -> Path:
-    """Write a result dict as indented JSON (creating the folder); return the path."""
+    """Write a result dict as indented JSON (creating the folder), and its markdown table beside it
+    where ``benchmarks/tables.py`` has one for the kind; return the JSON's path."""
+    import tables
+
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps(res, indent=2, default=default) + "\n")
+    tables.write(path, json.loads(path.read_text()))
     return path

@@ -25,7 +25,7 @@ full-model step on AVX2, <= 40 on AVX-512; the other ISA's is recorded as not me
 The CPU model, its vector ISA and the flags the kernel was built with are printed and
 recorded (``benchmarks/machine.py``). On a machine shared with other jobs the figures are
 noisy (the load average is printed and recorded). Writes JSON (default
-``benchmarks/results/native_<host>.json``: give ``--out`` where another CPU's result has
+``benchmarks/results/native_<vector ISA>.json``: give ``--out`` where another CPU's result has
 that name).
 """
 
@@ -41,7 +41,6 @@ use_cpu_devices(N_CPU_DEVICES)
 import argparse  # noqa: E402
 import dataclasses  # noqa: E402
 import os  # noqa: E402
-import platform  # noqa: E402
 import sys  # noqa: E402
 import time  # noqa: E402
 from pathlib import Path  # noqa: E402
@@ -52,7 +51,7 @@ import numpy as np  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import baselines as B  # noqa: E402
-from machine import machine_info, write_json  # noqa: E402
+from machine import machine_info, result_tag, write_json  # noqa: E402
 
 from discus_jax import aero  # noqa: E402
 from discus_jax.native import build, default_threads, native_flight  # noqa: E402
@@ -165,7 +164,7 @@ def main(argv=None):
         f"GA {TARGETS['ga_traj_per_s']:,} traj/s (native {rows['ga']['native_full']['traj_per_s']:,.0f}), "
         f"<= {TARGETS['tol_m'] * 100:.0f} cm"
     )
-    out = a.out or HERE / "results" / f"native_{platform.node() or 'host'}.json"
+    out = a.out or HERE / "results" / f"native_{result_tag()}.json"
     write_json(
         out,
         {

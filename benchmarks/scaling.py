@@ -22,7 +22,7 @@ throws per chunk, 2 forced CPU devices, the XLA backend):
    ceiling of trajectories/s that each cost allows at the full model's step count.
 
 Timings: the fastest of 5 calls after a compile call. Printed and written as JSON
-(default ``benchmarks/results/scaling_<host>.json``; ``..._quick.json`` with ``--quick``).
+(default ``benchmarks/results/scaling_<vector ISA>.json``; ``..._quick.json`` with ``--quick``).
 """
 
 from __future__ import annotations
@@ -34,7 +34,6 @@ use_cpu_devices(2)
 import argparse  # noqa: E402
 import dataclasses  # noqa: E402
 import os  # noqa: E402
-import platform  # noqa: E402
 import time  # noqa: E402
 from pathlib import Path  # noqa: E402
 
@@ -42,7 +41,7 @@ import baselines as B  # noqa: E402
 import jax  # noqa: E402
 import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
-from machine import machine_info, write_json  # noqa: E402
+from machine import machine_info, result_tag, write_json  # noqa: E402
 
 from discus_jax.batch import XLA, make_batch_simulator  # noqa: E402
 from discus_jax.defaults import CHUNK  # noqa: E402
@@ -170,7 +169,7 @@ def main(argv=None):
         res["floor"] = part_floor(sets["sweet"][: 1024 if quick else 8192], reps=6 if quick else 20)
     res["machine"]["loadavg_end"] = list(os.getloadavg())
     sub = "" if parts == ALL_PARTS else "_" + "_".join(sorted(parts))
-    name = f"scaling_{platform.node() or 'host'}{sub}{'_quick' if quick else ''}.json"
+    name = f"scaling_{result_tag()}{sub}{'_quick' if quick else ''}.json"
     path = write_json(a.out or RESULTS / name, res)
     print(f"wrote {path}  (load at end {os.getloadavg()[0]:.2f})")
     return res

@@ -1,6 +1,6 @@
 """Accuracy and throughput against the RK4 step, per formulation and release set.
 
-    python benchmarks/step_size.py [--n-ref 100] [--batch 4096] [--out benchmarks/results/step_size_<host>.json]
+    python benchmarks/step_size.py [--n-ref 100] [--batch 4096] [--out benchmarks/results/step_size_<vector ISA>.json]
 
 For each release set (``sweet``: Table 2's design perturbed within the Table 1 MC
 ranges, the optimizer's late-run load; ``ga``: uniform in the GA box) it computes
@@ -25,7 +25,7 @@ use_cpu_devices(2)
 import jax  # noqa: E402
 import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
-from machine import machine_info, write_json  # noqa: E402
+from machine import machine_info, result_tag, write_json  # noqa: E402
 
 from discus_jax.batch import XLA, make_batch_simulator  # noqa: E402
 from discus_jax.reference import reference_flight  # noqa: E402
@@ -55,7 +55,7 @@ def main():
     ap.add_argument("--batch", type=int, default=4096)
     ap.add_argument("--out", type=Path, default=None)
     args = ap.parse_args()
-    out = args.out or Path(__file__).parent / "results" / f"step_size_{platform.node()}.json"
+    out = args.out or Path(__file__).parent / "results" / f"step_size_{result_tag()}.json"
     print(
         f"== {platform.node()} cores {os.cpu_count()} jax {jax.__version__} devices {len(jax.devices())} "
         f"load {tuple(round(v, 2) for v in os.getloadavg())}"

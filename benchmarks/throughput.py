@@ -26,7 +26,7 @@ One run measures, on the same two release sets,
 
 Batch sizes whose estimated run time (from the previous size's rate) exceeds
 ``--budget-s`` are skipped and reported as such. Everything is printed and
-written as JSON (default ``benchmarks/results/throughput_<host>.json``;
+written as JSON (default ``benchmarks/results/throughput_<vector ISA>.json``;
 ``..._quick.json`` with ``--quick``).
 """
 
@@ -40,7 +40,6 @@ use_cpu_devices(N_CPU_DEVICES)
 
 import argparse  # noqa: E402
 import os  # noqa: E402
-import platform  # noqa: E402
 import resource  # noqa: E402
 import statistics  # noqa: E402
 import sys  # noqa: E402
@@ -50,7 +49,7 @@ from pathlib import Path  # noqa: E402
 import baselines as B  # noqa: E402
 import jax  # noqa: E402
 import numpy as np  # noqa: E402
-from machine import machine_info, write_json  # noqa: E402
+from machine import machine_info, result_tag, write_json  # noqa: E402
 
 from discus_jax.batch import XLA, Native, make_batch_simulator  # noqa: E402
 from discus_jax.defaults import CHUNK  # noqa: E402
@@ -166,7 +165,7 @@ def main(argv=None):
     for f in forms:
         if f not in VARIANTS:
             ap.error(f"--formulations: {f!r} is not one of {', '.join(VARIANTS)}")
-    host = platform.node() or "host"
+    host = result_tag()
     out_path = a.out or RESULTS / (f"throughput_{host}_quick.json" if quick else f"throughput_{host}.json")
 
     info = machine_info()

@@ -1,0 +1,137 @@
+"""The commands a user runs, timed from outside: each a fresh process, start-up, compile and files included.
+
+    python benchmarks/commands.py [--paper] [--out results/commands_TAG.json]
+
+* ``discus-jax simulate`` (the README's throw);
+* ``discus-jax optimize --preset quick`` (a front);
+* ``discus-jax sweep`` over a 408,000-throw grid around Table 2's design and over a 2,000-throw
+  one, and over 102,000 and 2,000 uniform GA-box designs: the differences of the wall times give
+  the throughput a long sweep reaches from outside (start-up and compilation cancel);
+* with ``--paper``, ``discus-jax optimize --preset paper`` (the seed's study; minutes).
+
+JAX's compilation cache is emptied (a new folder) before the first round and kept for the
+second: the first round is a first run on a machine, the second a run after it (the native
+kernel's build is cached in both). The table (``.md``) is written beside the JSON
+(``benchmarks/tables.py``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import machine
+import tables
+
+HERE = Path(__file__).resolve().parent
+GRID_LARGE = ["--grid", "gamma=30:45:680", "--grid", "pitch=25:40:600"]  # 408,000 throws around Table 2
+GRID_SMALL = ["--grid", "gamma=30:45:40", "--grid", "pitch=25:40:50"]  # 2,000
+
+
+def _dj() -> list[str]:
+    exe = Path(sys.executable).with_name("discus-jax")
+    return [str(exe)] if exe.exists() else [sys.executable, "-m", "discus_jax.cli"]
+
+
+def timed(args: list[str], env: dict, cwd: Path) -> float:
+    t0 = time.perf_counter()
+    r = subprocess.run(_dj() + args, env=env, cwd=cwd, capture_output=True, text=True)
+    wall = time.perf_counter() - t0
+    if r.returncode != 0:
+        raise SystemExit(f"discus-jax {' '.join(args)} failed ({r.returncode}):\n{r.stderr[-2000:]}")
+    return wall
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--paper", action="store_true", help="also time optimize --preset paper (several minutes)")
+    ap.add_argument("--rounds", type=int, default=2, help="rounds: the first with an empty compilation cache")
+    ap.add_argument("--out", type=Path, default=None, help="JSON (default results/commands_<cpu>.json)")
+    a = ap.parse_args(argv)
+    info = machine.machine_info()
+    out = a.out or HERE / "results" / f"commands_{info.get('vector_isa') or 'cpu'}.json"
+    work = Path(tempfile.mkdtemp(prefix="dj_commands_"))
+    cache = work / "jax_cache"
+    env = dict(os.environ, JAX_COMPILATION_CACHE_DIR=str(cache))
+    env.pop("XLA_FLAGS", None)
+    plan = [
+        ("simulate", ["simulate"], 1, "one throw, the README's"),
+        ("optimize quick", ["optimize", "--preset", "quick", "--quiet", "--out", "{d}/q"], 66_368, "a front: pop 64, 30 generations, n = 16, survivors resampled (+ the fresh front)"),
+        ("sweep grid 408k", ["sweep", *GRID_LARGE, "--out", "{d}/g.npz"], 408_000, "Table 2's design, gamma x pitch"),
+        ("sweep grid 2k", ["sweep", *GRID_SMALL, "--out", "{d}/s.npz"], 2_000, ""),
+        ("sweep GA 102k", ["sweep", "--random", "102000", "--out", "{d}/r.npz"], 102_000, "uniform in the GA box"),
+        ("sweep GA 2k", ["sweep", "--random", "2000", "--out", "{d}/r2.npz"], 2_000, ""),
+        ("sweep grid 408k, CSV", ["sweep", *GRID_LARGE, "--out", "{d}/g.csv"], 408_000, "the same, written as CSV"),
+    ]  # fmt: skip
+    if a.paper:
+        plan.append(
+            (
+                "optimize paper",
+                ["optimize", "--preset", "paper", "--quiet", "--out", "{d}/p"],
+                35_700_000,
+                "the seed's study (default: survivors resampled)",
+            )
+        )
+    rounds = []
+    for k in range(a.rounds):
+        if k == 0 and cache.exists():
+            shutil.rmtree(cache)
+        d = work / f"round{k}"
+        d.mkdir()
+        res = {}
+        for name, args, _throws, _note in plan:
+            if name == "optimize paper" and k > 0:
+                continue
+            wall = timed([s.format(d=d) for s in args], env, work)
+            res[name] = wall
+            print(f"round {k} ({'empty' if k == 0 else 'warm'} cache): {name:22s} {wall:8.1f} s", flush=True)
+        rounds.append(res)
+    last = rounds[-1]
+    cmds = []
+    for name, args, throws, note in plan:
+        wall = last.get(name, rounds[0].get(name))
+        first = rounds[0][name]
+        cmds.append(
+            {
+                "command": "discus-jax " + " ".join(args).replace("{d}/", ""),
+                "name": name,
+                "wall_s": wall,
+                "first_run_s": first,
+                "throws": throws,
+                "throws_per_s": throws / wall if throws > 1 else None,
+                "note": note + (f"; first run (empty cache) {first:.1f} s" if len(rounds) > 1 else ""),
+            }
+        )
+    diffs = []
+    for big, small, label in (
+        ("sweep grid 408k", "sweep grid 2k", "grid: 408k minus 2k"),
+        ("sweep GA 102k", "sweep GA 2k", "GA box: 102k minus 2k"),
+    ):
+        n = {"grid": 406_000, "GA b": 100_000}[label[:4]]
+        dw = last[big] - last[small]
+        diffs.append({"label": label, "wall_s": dw, "throws": n, "throws_per_s": n / dw if dw > 0 else float("inf"),
+                      "note": "the long sweep's rate from outside (start-up and compile cancel)"})  # fmt: skip
+    res = {
+        "machine": info,
+        "loadavg_end": list(os.getloadavg()),
+        "rounds": rounds,
+        "commands": cmds,
+        "differences": diffs,
+        "compilation_cache": "emptied before the first of two rounds; the table gives the second (the first in its notes)",
+    }
+    shutil.rmtree(work, ignore_errors=True)
+    path = machine.write_json(out, res)
+    print(f"wrote {path} and {tables.write(path, res)}")
+    for d in diffs:
+        print(f"{d['label']}: {d['throws_per_s']:,.0f} throws/s")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -167,6 +167,19 @@ COMMANDS = {
             ["--out", "/proc/dj_out"],
         ],
     ),
+    "explore": (
+        ["explore", "--no-browser", "--port", "0"],
+        [
+            ["--port", "-1"],
+            ["--port", "65536"],
+            ["--port", "http"],
+            ["--run", "{tmp}/missing"],
+            ["--run", "{file}"],
+            ["--run", "{tmp}"],
+            ["--run", ""],
+            ["--host", ""],
+        ],
+    ),
     "sensitivity": (
         ["sensitivity", "--mc-samples", "4", "--oat-samples", "2", "--plot", "{tmp}/ok.png"],
         PHYSICS

@@ -61,6 +61,9 @@ OUT_COLUMNS = [
     "foul_fraction_search",
     "samples_search",
     "fresh_front",
+    "expected_legal_m",
+    "expected_legal_se_m",
+    "expected_legal_search_m",
 ]
 COL = {name: 14 + i for i, name in enumerate(OUT_COLUMNS)}
 
@@ -210,9 +213,15 @@ def test_a_checkpoint_of_the_earlier_layout_resumes_to_its_front(algorithm, tmp_
     cfg = checkpoint.read_run_config(d)
     with np.load(d / checkpoint.CHECKPOINT) as z:
         assert "format" not in z.files and int(z["generation"]) == 2  # the earlier layout
+    assert cfg.sweet_spot == "knee"  # the rule it was started with (run.json predates the rule's field)
     run_optimization(cfg, d, resume=True, progress=None)
-    assert (d / "pareto.csv").read_text() == (d / "expected_pareto.csv").read_text()
-    assert (d / "sweet_spot.json").read_text() == (d / "expected_sweet_spot.json").read_text()
+    # the columns it had (later versions add some) and its sweet spot, exactly
+    old = [r.split(",") for r in (d / "expected_pareto.csv").read_text().splitlines()]
+    new = [r.split(",") for r in (d / "pareto.csv").read_text().splitlines()]
+    assert [r[: len(old[0])] for r in new] == old
+    was, now = (json.loads((d / f).read_text()) for f in ("expected_sweet_spot.json", "sweet_spot.json"))
+    assert now["design"] == was["design"]
+    assert {k: now[k] for k in was if k not in ("rule",)} == {k: v for k, v in was.items() if k != "rule"}
 
 
 def test_optimize_in_memory_is_the_run_folders_front(nsga_runs):
@@ -223,6 +232,19 @@ def test_optimize_in_memory_is_the_run_folders_front(nsga_runs):
     np.testing.assert_allclose(np.asarray(front.reported.f2, float), rows[:, COL["f2_m"]], rtol=1e-5)
     assert front.sweet_spot is not None and len(front.history) == nsga_runs["cfg"].generations + 1
     assert_states_equal(front.population, nsga_runs["state_a"].population)
+
+
+def test_expected_legal_objective_charges_fouls(shared_evaluators, tmp_path):
+    """``objective="expected-legal"``: F1 is minus the expected legal distance of the perturbed throws
+    (a foul scores 0 m), survivors' pooled statistics included; the runs differ from the seed's
+    objective's on the same seed."""
+    cfg = OptimizeConfig(algorithm="nsga2", objective="expected-legal", **TINY)
+    state, _, sweet = run_optimization(cfg, tmp_path / "el", progress=None)
+    pop = state.population
+    np.testing.assert_allclose(np.asarray(pop.F[:, 0]), -np.asarray(pop.aux.expected_legal), rtol=0, atol=1e-5)
+    assert sweet is not None and sweet["objective"] == "expected-legal"
+    seeds = run_optimization(OptimizeConfig(algorithm="nsga2", **TINY), tmp_path / "d", progress=None)[0]
+    assert not np.array_equal(np.asarray(seeds.population.F[:, 0]), np.asarray(pop.F[:, 0]))
 
 
 def test_same_seed_same_front(nsga_runs, tmp_path):
@@ -315,30 +337,48 @@ def test_run_json(nsga_runs):
     assert (nsga_runs["A"] / "pareto.png").stat().st_size > 1000
 
 
+def _knee(F: np.ndarray) -> int:
+    """Of the rows non-dominated on ``F`` (minimized), normalized to [0, 1] over them, the nearest to (0, 0)."""
+    nd = np.array([not np.any(np.all(F <= f, 1) & np.any(F < f, 1)) for f in F])
+    Fn = F[nd]
+    span = Fn.max(0) - Fn.min(0)
+    z = np.where(span > 0, (Fn - Fn.min(0)) / np.where(span > 0, span, 1), 0.0)
+    return int(np.nonzero(nd)[0][int(np.argmin(np.sum(z * z, axis=1)))])
+
+
 @pytest.mark.parametrize("runs", ["nsga_runs", "arga_runs", "cmaes_runs"])
-def test_sweet_spot_is_the_knee_of_pareto_csv(runs, request):
+def test_sweet_spot_rules_recomputed_from_pareto_csv(runs, request):
+    """The sweet spot (default rule ``legal``) and the other rules' picks, recomputed on the FRESH
+    estimates of pareto.csv: ``knee``, of the members non-dominated on (distance, fresh F2), normalized
+    to [0, 1] over them, the nearest to (0, 0); ``legal``, the same among the members fouling at most
+    2 % (none that clean: the one fouling least); ``expected-legal``, the knee of (expected legal, F2)."""
     r = request.getfixturevalue(runs)
     sweet = json.loads((r["A"] / "sweet_spot.json").read_text())
     assert list(sweet["design"]) == list(NAMES)
     head, rows = read_csv(r["A"] / "pareto.csv")
     x = np.array([sweet["design"][n] for n in NAMES])
     assert find_row(rows[:, :14], x) is not None, "the sweet spot is not a row of pareto.csv"
-    # the rule, recomputed on the FRESH estimates: of the members non-dominated on (distance, fresh F2),
-    # objectives (F1 = -distance, F2) normalized to [0, 1] over them, the nearest to (0, 0)
     F = np.stack([-rows[:, COL["distance_m"]], rows[:, COL["f2_m"]]], axis=1)
     nd = np.array([not np.any(np.all(F <= f, 1) & np.any(F < f, 1)) for f in F])
     np.testing.assert_array_equal(nd, rows[:, COL["fresh_front"]] == 1)
-    Fn = F[nd]
-    span = Fn.max(0) - Fn.min(0)
-    z = np.where(span > 0, (Fn - Fn.min(0)) / np.where(span > 0, span, 1), 0.0)
-    knee = np.nonzero(nd)[0][int(np.argmin(np.sum(z * z, axis=1)))]
-    np.testing.assert_allclose(rows[knee, :14], x, rtol=1e-5)
-    assert sweet["distance_m"] == pytest.approx(rows[knee, COL["distance_m"]], rel=1e-5)
-    assert sweet["f2_m"] == pytest.approx(rows[knee, COL["f2_m"]], rel=1e-5)
-    assert sweet["f2_se_m"] == pytest.approx(rows[knee, COL["f2_se_m"]], rel=1e-5)
-    assert sweet["f2_search_m"] == pytest.approx(rows[knee, COL["f2_search_m"]], rel=1e-5)
+    fouls = rows[:, COL["foul_fraction"]]
+    clean = np.flatnonzero(fouls <= 0.02)
+    legal = int(clean[_knee(F[clean])]) if len(clean) else int(np.argmin(fouls))
+    knee = _knee(F)
+    el = _knee(np.stack([-rows[:, COL["expected_legal_m"]], rows[:, COL["f2_m"]]], axis=1))
+    assert sweet["rule"].startswith("legal:")
+    np.testing.assert_allclose(rows[legal, :14], x, rtol=1e-5)
+    for name, k in (("knee", knee), ("expected-legal", el)):
+        np.testing.assert_allclose(list(sweet["other_rules"][name]["design"].values()), rows[k, :14], rtol=1e-5)
+    assert sweet["distance_m"] == pytest.approx(rows[legal, COL["distance_m"]], rel=1e-5)
+    assert sweet["f2_m"] == pytest.approx(rows[legal, COL["f2_m"]], rel=1e-5)
+    assert sweet["f2_se_m"] == pytest.approx(rows[legal, COL["f2_se_m"]], rel=1e-5)
+    assert sweet["f2_search_m"] == pytest.approx(rows[legal, COL["f2_search_m"]], rel=1e-5)
+    assert sweet["expected_legal_m"] == pytest.approx(rows[legal, COL["expected_legal_m"]], rel=1e-5, abs=1e-9)
+    assert sweet["foul_fraction"] == pytest.approx(fouls[legal], abs=1e-9)
     assert sweet["mc_samples"] == r["cfg"].mc_samples and sweet["sampler"] == r["cfg"].sampler
     assert sweet["final_samples"] == r["cfg"].final_samples and "fresh" in sweet["estimates"]
+    assert sweet["objective"] == "distance"
 
 
 # ----------------------------------------------------------------------------- the command line
@@ -520,7 +560,7 @@ def test_robustness_from_sweet_spot_json(nsga_runs, capsys):
     rc, so, se = run_main(["robustness", "--from", sweet_path, "--json", "--mc-samples", "20"], capsys)
     assert rc == 0, se
     res = json.loads(so.strip().splitlines()[-1])
-    assert set(res) == {"distance_m", "f2_m", "mean_distance_m", "foul_fraction"}
+    assert {"distance_m", "f2_m", "mean_distance_m", "expected_legal_m", "foul_fraction"} <= set(res)
     sweet = json.loads(sweet_path.read_text())
     # float64 re-evaluation of the float32 optimizer's nominal distance
     assert res["distance_m"] == pytest.approx(sweet["distance_m"], abs=0.05)
@@ -532,12 +572,16 @@ def test_robustness_default_design(capsys):
     rc, so, se = run_main(["robustness", "--json"], capsys)
     assert rc == 0, se
     res = json.loads(so.strip().splitlines()[-1])
-    assert set(res) == {"distance_m", "f2_m", "mean_distance_m", "foul_fraction"}
+    assert set(res) == {
+        "distance_m", "n", "f2_m", "f2_se_m", "mean_distance_m", "mean_distance_se_m", "expected_legal_m",
+        "expected_legal_se_m", "foul_fraction", "foul_fraction_se",
+    }  # fmt: skip
     # default design: the seed's Table 2 sweet spot (about 76.4 m in this model), n = 1000
-    assert 70 < res["distance_m"] < 85
-    assert 0 < res["f2_m"] < 10
+    assert 70 < res["distance_m"] < 85 and res["n"] == 1000
+    assert 0 < res["f2_se_m"] < res["f2_m"] < 10
     assert abs(res["mean_distance_m"] - res["distance_m"]) < 5
     assert 0 <= res["foul_fraction"] <= 1
+    assert res["expected_legal_m"] <= res["mean_distance_m"] + 1e-9  # a foul scores 0 m
 
 
 def test_robustness_bad_input(tmp_path, capsys):

@@ -8,14 +8,12 @@ a ``discus-jax optimize --out DIR`` run. Ctrl-C stops it.
 
 from __future__ import annotations
 
-import os
 import sys
-import tempfile
 import threading
 import time
-from pathlib import Path
 
 from ..variables import InputError
+from . import flags as F
 
 __all__ = ["register", "run"]
 
@@ -30,7 +28,7 @@ def register(sub):
         "front of an optimize run (click a member to see its throw; refine it).",
     )
     p.add_argument(
-        "--run", type=Path, default=None, metavar="DIR", help="a run folder of discus-jax optimize --out DIR"
+        "--run", type=F.path, default=None, metavar="DIR", help="a run folder of discus-jax optimize --out DIR"
     )
     p.add_argument("--port", type=int, default=8765, help="port (default 8765; 0: any free port)")
     p.add_argument(
@@ -44,24 +42,11 @@ def register(sub):
     p.set_defaults(func=run)
 
 
-def _compilation_cache() -> tempfile.TemporaryDirectory | None:
-    """A persistent-compilation-cache folder for this process, unless the user set one.
-
-    :func:`discus_jax.sensitivity.sensitivity` compiles its gradient anew on each call;
-    with the cache the repeat is a lookup (seconds instead of tens of seconds).
-    """
-    import jax
-
-    if os.environ.get("JAX_COMPILATION_CACHE_DIR") or jax.config.values.get("jax_compilation_cache_dir"):
-        return None
-    tmp = tempfile.TemporaryDirectory(prefix="discus-jax-explore-")
-    jax.config.update("jax_compilation_cache_dir", tmp.name)
-    return tmp
-
-
 def run(args) -> int:
     if not (0 <= int(args.port) <= 65535):
         raise InputError(f"--port = {args.port}: valid range is [0, 65535]")
+    if not args.host.strip():
+        raise InputError("--host = '': an empty address would listen on every interface; give one (default 127.0.0.1)")
     from ..explore.runfolder import load_run
 
     folder = load_run(args.run) if args.run is not None else None  # errors before anything starts
@@ -71,7 +56,6 @@ def run(args) -> int:
             "this address; there is no login",
             file=sys.stderr,
         )
-    cache = _compilation_cache()
     t0 = time.perf_counter()
     from ..explore.engine import Engine
     from ..explore.server import make_server
@@ -101,6 +85,4 @@ def run(args) -> int:
         print("stopped", flush=True)
     finally:
         server.server_close()
-        if cache is not None:
-            cache.cleanup()
     return 0

@@ -19,6 +19,7 @@ __all__ = ["register", "run"]
 # CLI flag -> OptimizeConfig field, for flags that define a run.
 _FLAG_FIELDS = {
     "--algorithm": "algorithm",
+    "--objective": "objective",
     "--pop": "pop",
     "--generations": "generations",
     "--mc-samples": "mc_samples",
@@ -71,6 +72,8 @@ def _config_from_args(args):
     c = F.conditions_from_args(args)
     return OptimizeConfig(
         algorithm=args.algorithm,
+        objective=args.objective,
+        sweet_spot=args.sweet_spot,
         pop=pick("pop", d.pop),
         generations=pick("generations", d.generations),
         mc_samples=pick("mc_samples", d.mc_samples),
@@ -139,6 +142,8 @@ def run(args) -> int:
         cfg = stored
         if "--checkpoint-every" in given:
             cfg = dataclasses.replace(cfg, checkpoint_every=int(args.checkpoint_every))
+        if "--sweet-spot" in given:  # only the pick from the final front: may change on resume
+            cfg = dataclasses.replace(cfg, sweet_spot=args.sweet_spot).validate()
         if "--final-samples" in given:  # only the re-evaluation after the search: may change on resume
             cfg = dataclasses.replace(cfg, final_samples=int(args.final_samples)).validate()
         changed = version_change(out)
@@ -174,7 +179,8 @@ def run(args) -> int:
         d = sweet["design"]
         say(
             f"sweet spot: {sweet['distance_m']:.2f} m, F2 {sweet['f2_m']:.3f} ± {sweet['f2_se_m']:.3f} m, "
-            f"mean perturbed {sweet['mean_distance_m']:.2f} m, fouls {100 * sweet['foul_fraction']:.1f} %"
+            f"mean perturbed {sweet['mean_distance_m']:.2f} m, expected legal {sweet['expected_legal_m']:.2f} m, "
+            f"fouls {100 * sweet['foul_fraction']:.1f} %"
             + (
                 f" (fresh n = {sweet['final_samples']}; the search had F2 {sweet['f2_search_m']:.3f} m)"
                 if sweet["final_samples"]
@@ -207,6 +213,7 @@ def check_run_memory(cfg) -> None:
 
 
 def register(sub):
+    from ..objectives import F1_OBJECTIVES, SWEET_SPOT_RULES
     from ..optimization.config import PRESETS
     from ..search import ALGORITHMS
 
@@ -218,6 +225,21 @@ def register(sub):
         + F.precision("optimize"),
     )
     p.add_argument("--algorithm", choices=tuple(ALGORITHMS), default="nsga2")
+    p.add_argument(
+        "--objective",
+        choices=F1_OBJECTIVES,
+        default="distance",
+        help="F1: distance (eq 17, the seed's) or expected-legal (minus the expected legal distance of the "
+        "perturbed throws, a foul scoring 0 m); F2 is eq 18 in both (default distance)",
+    )
+    p.add_argument(
+        "--sweet-spot",
+        choices=tuple(SWEET_SPOT_RULES),
+        default="legal",
+        help="the rule that picks the sweet spot from the fresh front: legal (default: the knee of distance "
+        "and F2 among members fouling <= 2 %% of fresh throws), knee (the seed's, fouls not counted) or "
+        "expected-legal (the knee of expected legal distance and F2); sweet_spot.json gives the others' picks too",
+    )
     p.add_argument(
         "--preset",
         choices=tuple(PRESETS),

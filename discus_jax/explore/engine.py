@@ -285,9 +285,7 @@ class Engine:
         if t_grad is None:
             s = discus_jax.sensitivity(x, sim, cond, key=key, n=self.sens_n, m=self.sens_m)
         else:
-            s = discus_jax.sensitivity(
-                x, sim, cond, key=key, n=self.sens_n, m=self.sens_m, t_max=RECORD_T_MAX[-1]
-            )
+            s = discus_jax.sensitivity(x, sim, cond, key=key, n=self.sens_n, m=self.sens_m, t_max=RECORD_T_MAX[-1])
         share_l, share_s = s.share_linear, s.share_oat
         rows = []
         for i in s.order:

@@ -16,6 +16,7 @@ from typing import Any
 from .. import aero as _aero
 from .. import defaults
 from ..batch import BACKENDS, Backend, backend_from_name
+from ..objectives import F1_OBJECTIVES, SWEET_SPOT_RULES, SweetSpotRule
 from ..robustness import SAMPLERS, Sampler, check_samples, sampler_from_name
 from ..search import ALGORITHMS, ScalarizedCMAES, Search
 from ..solvers import Solver, solver_from_spec
@@ -68,6 +69,11 @@ class OptimizeConfig:
 
     - ``algorithm``: a name in :data:`discus_jax.search.ALGORITHMS` (:meth:`search` builds it).
     - ``pop``: population (NSGA-II) or archive (CMA-ES) size; ``generations``.
+    - ``objective``: F1, a name in :data:`discus_jax.objectives.F1_OBJECTIVES` (``distance``, the
+      seed's; ``expected-legal``: a foul scores 0 m); F2 is eq (18) in both.
+    - ``sweet_spot``: the rule that picks the sweet spot from the fresh front, a name in
+      :data:`discus_jax.objectives.SWEET_SPOT_RULES` (``legal``, the default: at most 2 % fouls;
+      ``knee``, the seed's; run folders written before the rule existed resume with ``knee``).
     - ``mc_samples``: n of eq (18) during the search; ``sampler`` (a name in
       :data:`discus_jax.robustness.SAMPLERS`); ``crn`` (common random numbers).
     - ``seed``: every key of the run derives from it.
@@ -85,6 +91,8 @@ class OptimizeConfig:
     """
 
     algorithm: str = "nsga2"
+    objective: str = "distance"
+    sweet_spot: str = "legal"
     pop: int = 500
     generations: int = 700
     mc_samples: int = defaults.MC_SAMPLES
@@ -110,6 +118,10 @@ class OptimizeConfig:
             raise InputError(f"--pop = {self.pop}: valid range is [4, inf)")
         if int(self.generations) < 1:
             raise InputError(f"--generations = {self.generations}: valid range is [1, inf)")
+        if self.objective not in F1_OBJECTIVES:
+            raise InputError(f"--objective = {self.objective!r}: valid values are {', '.join(F1_OBJECTIVES)}")
+        if self.sweet_spot not in SWEET_SPOT_RULES:
+            raise InputError(f"--sweet-spot = {self.sweet_spot!r}: valid values are {', '.join(SWEET_SPOT_RULES)}")
         if self.sampler not in SAMPLERS:
             raise InputError(f"--sampler = {self.sampler!r}: valid values are {', '.join(SAMPLERS)}")
         check_samples(self.mc_samples)
@@ -149,6 +161,10 @@ class OptimizeConfig:
     def sampler_object(self, seed: int) -> Sampler:
         """The perturbation sampler (``seed``: the Sobol' scramble of this evaluation)."""
         return sampler_from_name(self.sampler, seed)
+
+    def sweet_spot_rule(self) -> SweetSpotRule:
+        """The sweet-spot rule object (:data:`discus_jax.objectives.SWEET_SPOT_RULES`)."""
+        return SWEET_SPOT_RULES[self.sweet_spot]()
 
     def backend_object(self) -> Backend:
         """The batch backend (:mod:`discus_jax.batch`)."""
@@ -190,6 +206,7 @@ class OptimizeConfig:
                 cond[k] = tuple(float(c) for c in v)
         if cond.get("i_l", 0.0) is None:
             del cond["i_l"]  # NaN: derived from the design (the default object, so configs compare equal)
+        d.setdefault("sweet_spot", "knee")  # a run folder from before the rule existed keeps its rule
         fields = {f.name: f for f in dataclasses.fields(cls)}
         kw = {k: _typed(k, v, _FIELD_TYPES[k]) for k, v in d.items() if k in fields and k in _FIELD_TYPES}
         for k, v in cond.items():
@@ -207,6 +224,8 @@ class OptimizeConfig:
 #: The JSON types of the stored fields (``bool`` is not an ``int`` here, nor an ``int`` a ``str``).
 _FIELD_TYPES: dict[str, tuple] = {
     "algorithm": (str,),
+    "objective": (str,),
+    "sweet_spot": (str,),
     "pop": (int,),
     "generations": (int,),
     "mc_samples": (int,),

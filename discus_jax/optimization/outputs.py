@@ -10,7 +10,9 @@ first): the 14 variables in Table 1 units, then
   :mod:`discus_jax.objectives`);
 * ``f2_search_m``, ``mean_distance_search_m``, ``foul_fraction_search``, ``samples_search``:
   the estimates the member was selected with, and how many perturbations they pooled;
-* ``fresh_front``: 1 if the member is non-dominated on (distance, fresh F2).
+* ``fresh_front``: 1 if the member is non-dominated on (distance, fresh F2);
+* ``expected_legal_m``, ``expected_legal_se_m``: the fresh expected legal distance (a foul scores
+  0 m) and its standard error; ``expected_legal_search_m`` the search's.
 
 With ``final_samples = 0`` the fresh columns repeat the search's estimates.
 """
@@ -61,6 +63,9 @@ ESTIMATE_COLUMNS = (
     "foul_fraction_search",
     "samples_search",
     "fresh_front",
+    "expected_legal_m",
+    "expected_legal_se_m",
+    "expected_legal_search_m",
 )
 PARETO_COLUMNS = VARIABLE_COLUMNS + ESTIMATE_COLUMNS
 
@@ -147,6 +152,9 @@ def write_outputs(out: Path, cfg, est, pop, history: list):
         f(s.foul_fraction),
         f(s.n),
         est.fresh_front.astype(float),
+        f(r.expected_legal),
+        f(r.expected_legal_se),
+        f(s.expected_legal),
     ]
     lines = [",".join(PARETO_COLUMNS)]
     for i in range(len(est.rows)):
@@ -162,9 +170,21 @@ def write_outputs(out: Path, cfg, est, pop, history: list):
         return None
     k = est.sweet
     how = how_estimated(cfg, est.final_samples)
+    rule = cfg.sweet_spot_rule()
+
+    def member(j: int) -> dict:
+        return {
+            "member": int(j),
+            "design": as_dict(est.X[j]),
+            "distance_m": float(s.distance[j]),
+            "f2_m": float(r.f2[j]),
+            "foul_fraction": float(r.foul_fraction[j]),
+            "expected_legal_m": float(r.expected_legal[j]),
+        }
+
     sweet = {
-        "rule": "feasible Pareto front, objectives (distance, F2) normalized to [0, 1] over the front; the point "
-        "nearest the ideal point (0, 0); F2 "
+        "rule": f"{rule.name}: {rule.describe()}; on the members of the feasible Pareto front, their F2, fouls "
+        "and expected legal distance "
         + ("from the fresh re-evaluation" if est.final_samples else "from the search's estimates"),
         "estimates": how,
         "design": as_dict(est.X[k]),
@@ -176,12 +196,16 @@ def write_outputs(out: Path, cfg, est, pop, history: list):
         "mean_distance_se_m": float(r.mean_distance_se[k]),
         "foul_fraction": float(r.foul_fraction[k]),
         "foul_fraction_se": float(r.foul_fraction_se[k]),
+        "expected_legal_m": float(r.expected_legal[k]),
+        "expected_legal_se_m": float(r.expected_legal_se[k]),
         "final_samples": int(est.final_samples),
         "f2_search_m": float(s.f2[k]),
         "samples_search": int(s.n[k]),
         "mc_samples": int(cfg.mc_samples),
         "sampler": cfg.sampler,
         "front_f2_gap": est.gap(),
+        "objective": cfg.objective,
+        "other_rules": {name: member(j) for name, j in (est.picks or {}).items() if name != rule.name},
     }
     atomic_write_text(out / "sweet_spot.json", json.dumps(sweet, indent=2) + "\n")
     _plot_front(out / "pareto.png", cfg, est, pop)

@@ -39,7 +39,7 @@ import numpy as np
 from jax.core import Tracer
 
 from .. import pareto
-from ..objectives import HV_REF, objectives, sweet_spot_index
+from ..objectives import HV_REF, SWEET_SPOT_RULES, objectives
 from ..robustness import Robustness, evaluate_batched, make_robust_evaluator, pool_robustness
 from ..search import Population, SearchState
 from ..variables import GA_HIGH, GA_LOW
@@ -78,13 +78,15 @@ class Front(NamedTuple):
         search: :class:`~discus_jax.robustness.Robustness` the members were selected with.
         fresh: the fresh re-evaluation (``final_samples`` perturbations, independent keys), or ``None``.
         fresh_front: ``bool[m]``, non-dominated on (distance, fresh F2) (all True without ``fresh``).
-        sweet: member index of the sweet spot (the knee of the fresh front; -1 for an empty front).
+        sweet: member index of the sweet spot (by the run's rule, on the fresh estimates; -1 for an
+            empty front).
         final_samples: n of ``fresh`` (0: none).
         trajectories: trajectories the re-evaluation simulated.
         history: per generation (0 = initial population), the rows of ``history.csv``
             (:data:`HISTORY_COLUMNS`).
         population: the final :class:`~discus_jax.search.Population` (the front is its feasible
             non-dominated part).
+        picks: the member each sweet-spot rule picks (:data:`discus_jax.objectives.SWEET_SPOT_RULES`).
     """
 
     rows: np.ndarray
@@ -97,6 +99,7 @@ class Front(NamedTuple):
     trajectories: int
     history: list | None = None
     population: Population | None = None
+    picks: dict | None = None
 
     @property
     def reported(self) -> Robustness:
@@ -204,7 +207,7 @@ class Optimizer:
 
     def init_state(self) -> SearchState:
         X0 = self.algorithm.init(self._alg_key, self.low, self.high)
-        F, cv, aux = objectives(self._rob(X0, self.search_key(0)))
+        F, cv, aux = objectives(self._rob(X0, self.search_key(0)), self.cfg.objective)
         return self.algorithm.initial_state(self._alg_key, X0, F, cv, aux)
 
     def step(self, state: SearchState, generation: int) -> SearchState:
@@ -213,10 +216,10 @@ class Optimizer:
         if self.cfg.resample_survivors:
             pop = state.population
             pooled = pool_robustness(pop.aux, self._rob(pop.X, self.resample_key(generation)))
-            F, cv, aux = objectives(pooled)
+            F, cv, aux = objectives(pooled, self.cfg.objective)
             F, cv = pareto.sanitize(F, cv)
             state = state._replace(population=pop._replace(F=F, cv=cv, aux=aux))
-        F, cv, aux = objectives(self._rob(X, self.search_key(generation)))
+        F, cv, aux = objectives(self._rob(X, self.search_key(generation)), self.cfg.objective)
         return self.algorithm.tell(state, X, F, cv, aux)
 
     def population(self, state: SearchState) -> Population:
@@ -254,13 +257,15 @@ class Optimizer:
             fresh = evaluate_batched(self.final_evaluate, X[idx].astype(np.float32), self.final_key, FINAL_BATCH)
             traj = (-(-len(idx) // FINAL_BATCH)) * FINAL_BATCH * (1 + n)
         rep = search if fresh is None else fresh
-        sweet = -1
+        picks: dict[str, int] = {}
         if len(idx):
             Ff = np.stack([-np.asarray(search.distance, float), np.asarray(rep.f2, float)], axis=1)
             fresh_front = np.asarray(pareto.pareto_mask(jnp.asarray(Ff), jnp.zeros(len(idx))))
-            sweet = sweet_spot_index(jnp.asarray(Ff), jnp.zeros(len(idx)))
+            stats = (search.distance, rep.f2, rep.foul_fraction, rep.expected_legal)
+            picks = {name: rule().pick(*stats) for name, rule in SWEET_SPOT_RULES.items()}
+        sweet = picks.get(self.cfg.sweet_spot, -1)
         final_n = n if fresh is not None else 0
-        return Front(idx, X[idx], search, fresh, fresh_front, sweet, final_n, traj, history, pop)
+        return Front(idx, X[idx], search, fresh, fresh_front, sweet, final_n, traj, history, pop, picks)
 
 
 def front_metrics(pop: Population):

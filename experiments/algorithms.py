@@ -34,10 +34,11 @@ evaluates ``pop`` rows a call, so one compilation serves all.
 Usage::
 
     PYTHONPATH=$PWD python experiments/algorithms.py [--seeds 5] [--pop 200] [--generations 60]
-        [--mc-samples 30] [--final-samples 500] [--quick] [--out DIR] [--keep-runs DIR]
+        [--mc-samples 30] [--final-samples 500] [--quick] [--out DIR] [--keep-runs DIR] [--tables]
 
 writes ``algorithms.png``, ``algorithms.csv`` (one row per run), ``fronts.csv`` (every run's
-final front, search and fresh F2) and ``summary.json`` into ``experiments/results/algorithms/``.
+final front, search and fresh F2), ``summary.json`` and its table ``summary.md`` into
+``experiments/results/algorithms/``; ``--tables`` writes ``summary.md`` again from the stored results.
 """
 
 from __future__ import annotations
@@ -45,7 +46,6 @@ from __future__ import annotations
 import argparse
 import csv
 import json
-import os
 import platform
 import tempfile
 import time
@@ -58,7 +58,20 @@ N_DEVICES = use_cpu_devices()  # one XLA CPU device per core, before JAX starts
 
 import jax  # noqa: E402
 import numpy as np  # noqa: E402
-from common import hypervolume  # noqa: E402
+from common import (  # noqa: E402
+    STEP_RULE_HALVINGS,
+    TABLES_HELP,
+    command,
+    earlier,
+    hypervolume,
+    machine,
+    md_table,
+    num,
+    pct,
+    stored,
+    table_line,
+    write_markdown,
+)
 
 from discus_jax.objectives import HV_REF  # noqa: E402
 from discus_jax.optimization import OptimizeConfig, Optimizer, run_optimization  # noqa: E402
@@ -155,11 +168,120 @@ def one_run(cfg: OptimizeConfig, run_dir: Path, shared: Optimizer | None, log):
         "min_f2_fresh_m": float(f2.min()),
         "min_f2_search_m": float(f2s.min()),
         "front_size": int(len(d)),
+        "min_f2_fresh_long_end_m": long_end_f2(d, f2),
         "wall_s": wall,
     }
     row["hv_fresh_moocore"] = hypervolume_moocore(F)
     curve = np.stack([hist["evaluations"], hist["hypervolume"]], axis=1)
     return row, curve, {"distance_m": d, "f2_fresh_m": f2, "f2_search_m": f2s}, opt
+
+
+#: The long end of a front: members of at least this distance [m] (the table's lowest fresh F2 there).
+LONG_END_M = 77.0
+
+
+def long_end_f2(distance, f2) -> float | None:
+    """The lowest fresh F2 among front members of at least :data:`LONG_END_M` (None if there are none)."""
+    d, f = np.asarray(distance, float), np.asarray(f2, float)
+    return float(f[d >= LONG_END_M].min()) if (d >= LONG_END_M).any() else None
+
+
+def complete(summary: dict, folder: Path) -> dict:
+    """``summary`` with its per-run rows: a summary stored before the tables has them only in the
+    stored ``algorithms.csv`` (and the fronts in ``fronts.csv``), which this reads (computes nothing)."""
+    if "runs" in summary:
+        return summary
+    with open(folder / "algorithms.csv") as f:
+        runs = [{k: (v if k == "algorithm" else float(v)) for k, v in r.items()} for r in csv.DictReader(f)]
+    fronts: dict = {}
+    with open(folder / "fronts.csv") as f:
+        for r in csv.DictReader(f):
+            fr = fronts.setdefault((r["algorithm"], int(r["seed"])), ([], []))
+            fr[0].append(float(r["distance_m"]))
+            fr[1].append(float(r["f2_fresh_m"]))
+    for r in runs:
+        r["seed"] = int(r["seed"])
+        r["min_f2_fresh_long_end_m"] = long_end_f2(*fronts.get((r["algorithm"], r["seed"]), ([], [])))
+    return {**summary, "runs": runs, "long_end_m": LONG_END_M}
+
+
+def markdown(summary: dict) -> str:
+    """The figures of ``summary.json`` as markdown: per algorithm the final fresh hypervolume over the
+    seeds and the front's extremes, per pair the difference and its tests (:func:`complete` first for a
+    summary stored before the tables)."""
+    sc, per, runs = summary["scale"], summary["per_algorithm"], summary.get("runs", [])
+
+    def med(a, key):
+        v = [r[key] for r in runs if r["algorithm"] == a and r.get(key) is not None]
+        return float(np.median(v)) if v else None
+
+    def gap(a):
+        v = [r["hv_selection"] - r["hv_fresh"] for r in runs if r["algorithm"] == a]
+        return float(np.median(v)) if v else None
+
+    rows = []
+    for a in ORDER:
+        s = per[a]
+        h = s["hv_fresh"]
+        rows.append(
+            [LABEL[a], f"{h['median']:.2f} [{h['min']:.2f}, {h['max']:.2f}]", f"{h['q25']:.2f}-{h['q75']:.2f}",
+             f"{s['hv_selection']['median']:.2f}", num(gap(a)), f"{s['best_distance_m']['median']:.2f}",
+             f"{s['min_f2_fresh_m']['median']:.3f}", num(med(a, "min_f2_fresh_long_end_m"), ".2f"),
+             num(med(a, "front_size"), ".0f")]
+        )  # fmt: skip
+    pairs = []
+    for k, v in summary["pairs"].items():
+        a, b = k.split(" - ")
+        va = [r["hv_fresh"] for r in runs if r["algorithm"] == a]
+        vb = [r["hv_fresh"] for r in runs if r["algorithm"] == b]
+        wins = sum(x > y for x in va for y in vb)
+        pairs.append(
+            [f"{LABEL[a]} − {LABEL[b]}", f"{v['median_difference']:+.2f}", "yes" if v["ranges_separated"] else "no",
+             f"{v['mann_whitney_p']:.3f}", f"{wins} of {len(va) * len(vb)}" if va and vb else "–"]
+        )  # fmt: skip
+    b = summary["budget"]
+    gens = ", ".join(f"{LABEL[a]} {g}" for a, g in sc["generations"].items())
+    ref = summary["hv_reference_point"]
+    lines = [
+        f"{len(sc['seeds'])} seeds per algorithm, population / archive {sc['pop']}, n = {sc['mc_samples']} "
+        f"{sc['sampler']} perturbations per design, survivors resampled ({gens} generations); every run spends "
+        f"{b['target']:,} search trajectories (largest mismatch {pct(b['max_relative_mismatch'])}), the final fresh "
+        f"re-estimate (n = {sc['final_samples']:,} per front member) not counted. Hypervolume of (−distance, F2), "
+        f"reference ({ref['f1_m']:g} m, {ref['f2_m']:g} m): fresh, on the re-estimated F2; selection, on the F2 the "
+        f"search selected with (biased high). Long end: the lowest fresh F2 among members of at least "
+        f"{summary.get('long_end_m', LONG_END_M):g} m.",
+        "",
+        *md_table(
+            [
+                "algorithm",
+                "final fresh HV, median [min, max]",
+                "IQR",
+                "selection HV, median",
+                "selection − fresh, median",
+                "longest throw, median [m]",
+                "lowest fresh F2, median [m]",
+                "long end's lowest fresh F2, median [m]",
+                "front members, median",
+            ],
+            rows,
+        ),  # fmt: skip
+        "",
+        *md_table(
+            [
+                "pair",
+                "median difference of the fresh HV",
+                "seed ranges separated",
+                "Mann-Whitney p (two-sided, exact)",
+                "runs of the first beating the second",
+            ],
+            pairs,
+        ),  # fmt: skip
+        "",
+        f"The package's hypervolume agrees with `moocore` to {summary['hv_fresh_max_abs_difference_moocore']:.1e}.",
+        "",
+        table_line(summary, "python experiments/algorithms.py", earlier(summary, STEP_RULE_HALVINGS)),
+    ]
+    return "\n".join(lines)
 
 
 def spread(v) -> dict:
@@ -266,12 +388,16 @@ def main(argv=None):
     p.add_argument("--tolerance", type=float, default=0.02, help="largest relative budget mismatch (default 0.02)")
     p.add_argument("--keep-runs", type=Path, default=None, help="keep the 3 x SEEDS run folders under this folder")
     p.add_argument("--quick", action="store_true", help="2 seeds, pop 16, 3 generations, n = 4 (smoke run)")
+    p.add_argument("--tables", action="store_true", help=TABLES_HELP)
     a = p.parse_args(argv)
+    if a.tables:
+        summary = complete(stored(a.out / "summary.json", "algorithms.py"), a.out)
+        print(f"wrote {write_markdown(a.out / 'summary.md', markdown(summary))}")
+        return
     if a.quick:
         for k, v in QUICK.items():
             setattr(a, k, v)
     a.out.mkdir(parents=True, exist_ok=True)
-    load0 = os.getloadavg()
     t_all = time.perf_counter()
     base = OptimizeConfig(
         algorithm="nsga2",
@@ -384,20 +510,22 @@ def main(argv=None):
         },
         "algorithm_settings": {name: repr(c.search()) for name, c in cfgs.items()},  # discus_jax.search objects
         **compare(rows),
-        "machine": {
+        "run_on": {
             "host": platform.node(),
-            "cpu_count": os.cpu_count(),
             "xla_devices": N_DEVICES,
             "platform": jax.devices()[0].platform,
             "backend": backend,
             "dtype": "float32",
             "jax": jax.__version__,
         },
-        "load_average_1_5_15": {"start": list(load0), "end": list(os.getloadavg())},
-        "date": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+        "runs": rows,
+        "long_end_m": LONG_END_M,
+        "command": command(__file__, argv),
+        "machine": machine(),
         "wall_time_s": wall,
     }
     (a.out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    write_markdown(a.out / "summary.md", markdown(summary))
     print("\nfinal fresh-sample hypervolume (reference (F1, F2) = (0 m, 5 m)), median [min, max]:")
     for n in ORDER:
         s = summary["per_algorithm"][n]["hv_fresh"]

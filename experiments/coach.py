@@ -37,9 +37,10 @@ The seed has none of this: it optimizes equipment and skill together at 26 m/s o
 Usage::
 
     python experiments/coach.py [--speeds 22 24 26 28] [--pop 200] [--generations 150] [--n 30]
-                                [--n-fresh 2048] [--quick] [--out DIR]
+                                [--n-fresh 2048] [--quick] [--out DIR] [--tables]
 
-writes ``coach.csv``, ``coach.json`` and ``coach.png`` into ``experiments/results/coach/``.
+writes ``coach.csv``, ``coach.json``, its table ``summary.md`` and ``coach.png`` into
+``experiments/results/coach/``; ``--tables`` writes ``summary.md`` again from the stored ``coach.json``.
 """
 
 from __future__ import annotations
@@ -57,7 +58,22 @@ N_DEVICES = use_cpu_devices()  # one XLA CPU device per core, before JAX starts
 import jax  # noqa: E402
 import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
-from common import SubsetProblem, figures, fresh_stats  # noqa: E402
+from common import (  # noqa: E402
+    STEP_RULE_HALVINGS,
+    TABLES_HELP,
+    SubsetProblem,
+    command,
+    earlier,
+    figures,
+    fresh_stats,
+    machine,
+    md_table,
+    pct,
+    pm,
+    stored,
+    table_line,
+    write_markdown,
+)
 
 from discus_jax import pareto  # noqa: E402
 from discus_jax.defaults import FRESH_SAMPLES, OAT_SAMPLES  # noqa: E402
@@ -117,6 +133,109 @@ def sensitivities(speed, x, key, n: int, m: int):
     return out
 
 
+def markdown(summary: dict) -> str:
+    """The figures of ``coach.json`` as markdown: the coach's release per speed, what an error in one
+    variable costs there, and the knee sweet spot and Table 2's release beside it (seed's at 26 m/s)."""
+    sc, rows = summary["scale"], summary["rows"]
+    eq = summary["equipment"]
+    rel_rows = []
+    for r in rows:
+        x, f = r["release"], r["fresh"]
+        rel_rows.append(
+            [f"{r['speed_m_s']:g}", *(f"{x[nm]:.1f}" for nm in ANGLES), *(f"{x[nm]:.2f}" for nm in SPINS),
+             "Table 2's" if r["release_source"] == "table2" else "front", f"{f['distance_m']:.2f}",
+             pm(f["expected_legal_m"], f["expected_legal_se_m"]), pm(f["f2_m"], f["f2_se_m"]), pct(f["foul_fraction"])]
+        )  # fmt: skip
+    sens, spins = [], []
+    for r in rows:
+        s = r["sensitivity"]
+        cell = [
+            f"{s[nm]['gradient_m_per_unit']:+.3f}; {s[nm]['loss_minus_m']:.2f} / {s[nm]['loss_plus_m']:.2f}; "
+            f"{100 * s[nm]['variance_share_first_order']:.0f} %"
+            for nm in ANGLES
+        ]
+        t = s["_total"]
+        sens.append(
+            [f"{r['speed_m_s']:g}", *cell, f"{t['sd_first_order_m']:.2f} / {t['sd_sampled_m']:.2f}",
+             f"{100 * t['equipment_share_first_order']:.0f} %"]
+        )  # fmt: skip
+        spins.append(
+            [f"{r['speed_m_s']:g}",
+             *(f"{s[nm]['gradient_m_per_unit']:+.2f}; {s[nm]['loss_minus_m']:.2f} / {s[nm]['loss_plus_m']:.2f}; "
+               f"{100 * s[nm]['variance_share_first_order']:.1f} %" for nm in SPINS)]
+        )  # fmt: skip
+    others = []
+    for r in rows:
+        for what, f in (("knee sweet spot of the front", r["knee_sweet_spot"]["fresh"]),
+                        ("Table 2's release", r["table2_release_fresh"])):  # fmt: skip
+            others.append(
+                [f"{r['speed_m_s']:g}", what, f"{f['distance_m']:.2f}", pm(f["expected_legal_m"], f["expected_legal_se_m"]),
+                 pm(f["f2_m"], f["f2_se_m"]), pct(f["foul_fraction"])]
+            )  # fmt: skip
+    seed = summary["seed"]
+    first = rows[0]["sensitivity"]["_total"] if rows else {}
+    lines = [
+        "One discus, Table 2's equipment ("
+        + ", ".join(f"{nm} {v:g}" for nm, v in eq.items())
+        + "; Table 1 units); the 8 skill variables optimized in Table 1's GA box by NSGA-II (population "
+        f"{sc['pop']}, {sc['generations']} generations, n = {sc['n']} perturbations of all 14 variables per "
+        f"candidate, seed {sc['seed']}) at each release speed. The coach's release: the front member (or Table 2's "
+        "release, if it does better) with the highest expected legal distance on one fresh set of perturbations, "
+        f"reported on n = {sc['n_fresh']:,} new ones; ± one standard error.",
+        "",
+        *md_table(
+            [
+                "release speed [m/s]",
+                *(f"{nm} [deg]" for nm in ANGLES),
+                *(f"{nm.upper()} [rev/s]" for nm in SPINS),
+                "from",
+                "distance [m]",
+                "expected legal distance [m]",
+                "F2, fresh [m]",
+                "fouls",
+            ],
+            rel_rows,
+        ),  # fmt: skip
+        "",
+        f"At {seed['speed_m_s']:g} m/s the seed (equipment optimized as well, its CFD table) reports {seed['distance_m']} "
+        f"m with F2 {seed['f2_table2_m']} m (Table 2) / {seed['f2_text_m']} m (text).",
+        "",
+        "What an error in one release variable costs at the coach's release (`discus_jax.sensitivities`, float64): "
+        "the gradient of the distance (m per deg, m per rev/s), the metres lost for an error of one MC half-width in "
+        "that variable alone (− / +; simulated; negative: that error throws farther), and its first-order share of "
+        f"the variance of the distance under the full perturbation; last, the SD of distance to first order beside "
+        f"the sampled one (n = {first.get('samples_total', '?')}; {first.get('samples_alone_per_variable', '?')} per "
+        "variable alone) and the equipment tolerances' share.",
+        "",
+        *md_table(
+            [
+                "release speed [m/s]",
+                *(f"{nm}: m/deg; −5° / +5° [m]; share" for nm in ANGLES),
+                "SD of distance, first order / sampled [m]",
+                "equipment's share",
+            ],
+            sens,
+        ),  # fmt: skip
+        "",
+        *md_table(
+            ["release speed [m/s]", *(f"{nm.upper()}: m per rev/s; −0.1 / +0.1 rev/s [m]; share" for nm in SPINS)],
+            spins,
+        ),
+        "",
+        "Beside it, re-evaluated the same way: the front's knee sweet spot (the library's rule on distance and F2, "
+        "blind to fouls) and Table 2's own release with this discus (the baseline the coach's release has to beat):",
+        "",
+        *md_table(
+            ["release speed [m/s]", "release", "distance [m]", "expected legal distance [m]", "F2, fresh [m]", "fouls"],
+            others,
+            "llrrrr",
+        ),
+        "",
+        table_line(summary, "python experiments/coach.py", earlier(summary, STEP_RULE_HALVINGS)),
+    ]
+    return "\n".join(lines)
+
+
 def main(argv=None):
     here = Path(__file__).resolve().parent
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
@@ -139,7 +258,12 @@ def main(argv=None):
         action="store_true",
         help="one speed (26 m/s), pop 16, 3 generations, n 4, 64 fresh, small sensitivity",
     )
+    p.add_argument("--tables", action="store_true", help=TABLES_HELP)
     a = p.parse_args(argv)
+    if a.tables:
+        summary = stored(a.out / "coach.json", "coach.py")
+        print(f"wrote {write_markdown(a.out / 'summary.md', markdown(summary))}")
+        return summary
     # float64 available for the sensitivity (the search passes float32 arrays)
     jax.config.update("jax_enable_x64", True)
     if a.quick:
@@ -210,10 +334,13 @@ def main(argv=None):
         "rows": rows,
         "seed": SEED,
         "devices": N_DEVICES,
+        "command": command(__file__, argv),
+        "machine": machine(),
         "wall_time_s": time.perf_counter() - t0,
     }
     a.out.mkdir(parents=True, exist_ok=True)
     (a.out / "coach.json").write_text(json.dumps(summary, indent=2) + "\n")
+    write_markdown(a.out / "summary.md", markdown(summary))
     _write_csv(a.out / "coach.csv", rows)
     _plot(a.out / "coach.png", rows, summary["scale"])
     _print(rows, summary)

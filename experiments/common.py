@@ -19,13 +19,23 @@ standard errors), the hypervolume (:func:`discus_jax.pareto.hypervolume_2d`).
   flight (the AoA the equations of motion use, :func:`discus_jax.dynamics.inertial_rhs`), so
   "stalls" means max |AoA| over the flight above the geometry's stall angle
   (:func:`discus_jax.aero.prepare` of the hysteresis model: the AoA of the maximum CL of its
-  rising curve).
+  rising curve);
+* the markdown tables every study writes beside its JSON (``markdown(summary) -> str`` in each
+  script, ``--tables`` to write them again from the stored JSON without computing): :func:`machine`
+  and :func:`command` recorded in the summary, :func:`table_line` (the table's last line: the
+  command and the machine), :func:`md_table`, :func:`pm`, :func:`pct`, :func:`num`,
+  :func:`stored`, :func:`write_markdown`, :func:`earlier`.
 """
 
 from __future__ import annotations
 
 import json
+import math
+import os
+import platform
+import shlex
 import shutil
+import sys
 import time
 from pathlib import Path
 
@@ -46,19 +56,38 @@ from discus_jax.throw import simulate
 from discus_jax.variables import VARIABLES, Conditions, to_si
 
 __all__ = [
+    "ROOT",
+    "SHEPARD_DEFAULT",
+    "STEP_RULE_HALVINGS",
+    "TABLES_HELP",
     "SubsetProblem",
+    "command",
+    "earlier",
     "figures",
     "fresh_stats",
     "hypervolume",
+    "machine",
+    "machine_line",
     "max_aoa",
+    "md_table",
+    "num",
+    "pct",
     "plot_fronts",
+    "pm",
+    "rel",
     "run_config",
     "run_or_reuse",
     "stall_angles",
+    "stored",
     "sweet_row",
     "statistics",
     "sweet_spot_markdown",
+    "table_line",
+    "write_markdown",
 ]
+
+#: The repository's root (commands and paths in the tables are relative to it).
+ROOT = Path(__file__).resolve().parent.parent
 
 
 # ----------------------------------------------------------------------------- runs
@@ -239,7 +268,143 @@ def max_aoa(X, conditions: Conditions, aero: AeroModel) -> np.ndarray:
     return np.asarray(f(jnp.asarray(np.asarray(X, np.float32))), float)
 
 
-# ----------------------------------------------------------------------------- tables and figures
+# ----------------------------------------------------------------------------- markdown tables
+
+#: ``--tables``' help, the same in every script.
+TABLES_HELP = "write the markdown table(s) from the stored results in --out and exit (computes nothing)"
+#: What differed in the code that made a stored result (clauses of :func:`earlier`'s note): the
+#: default coefficient interpolant before the RBF blend, and the step rule before its cap on the
+#: tumble halvings (:class:`discus_jax.step_rule.StepRule` ``tumble_halvings = 2``).
+SHEPARD_DEFAULT = (
+    "whose default coefficient interpolant blended the geometries by Shepard weighting "
+    "(`--method shepard` today; the default is now `rbf`)"
+)
+STEP_RULE_HALVINGS = (
+    "whose step rule halved the step of a strongly tumbling throw more than twice (such throws flew at smaller steps)"
+)
+#: vector instruction sets, widest first: (name, /proc/cpuinfo flag)
+_ISAS = (
+    ("avx512f", "avx512f"),
+    ("avx2", "avx2"),
+    ("avx", "avx"),
+    ("sse4.2", "sse4_2"),
+    ("sve", "sve"),
+    ("neon", "asimd"),
+)
+
+
+def machine() -> dict:
+    """The machine a result is made on: CPU model, widest vector ISA (``/proc/cpuinfo``'s flags) and
+    cores (``os.cpu_count()``); every study records it in its summary as ``"machine"``."""
+    model, flags = None, set()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            key, _, val = line.partition(":")
+            key = key.strip().lower()
+            if key == "model name" and model is None:
+                model = val.strip()
+            elif key in ("flags", "features") and not flags:
+                flags = set(val.split())
+    except OSError:
+        pass
+    isa = next((name for name, flag in _ISAS if flag in flags), None)
+    if isa is None and platform.machine().lower() in ("arm64", "aarch64"):
+        isa = "neon"
+    return {
+        "cpu_model": model or platform.processor() or platform.machine(),
+        "vector_isa": isa,
+        "cpu_count": os.cpu_count(),
+    }
+
+
+def machine_line(m: dict | None) -> str:
+    """A :func:`machine` record in words (``machine not recorded`` for a result stored without one)."""
+    if not m or not m.get("cpu_model"):
+        return "machine not recorded"
+    return f"{m['cpu_model']}, {m.get('vector_isa') or 'vector ISA not recorded'}, {m.get('cpu_count', '?')} cores"
+
+
+def command(script: str, argv=None) -> str:
+    """The command line that runs ``script`` with ``argv`` (default ``sys.argv[1:]``), from the
+    repository's root: ``python experiments/NAME.py ARGS``."""
+    args = sys.argv[1:] if argv is None else [str(v) for v in argv]
+    return shlex.join(["python", f"experiments/{Path(script).name}", *args])
+
+
+def rel(path) -> str:
+    """``path`` relative to the repository's root where it lies inside it."""
+    p = Path(path).resolve()
+    try:
+        return str(p.relative_to(ROOT))
+    except ValueError:
+        return str(path)
+
+
+def table_line(summary: dict, default_command: str, note: str | None = None) -> str:
+    """A table's last line: the command that made it (``summary["command"]``, else
+    ``default_command``: what made a result stored without its command), the machine
+    (:func:`machine_line`) and ``note`` (e.g. that a stored result predates a change of the code)."""
+    line = f"`{summary.get('command') or default_command}`; {machine_line(summary.get('machine'))}"
+    return line + (f"; {note}" if note else "") + "."
+
+
+def earlier(summary: dict, *clauses: str) -> str | None:
+    """The note for a stored result without a machine record (made by a version of the code before
+    the tables): "made with an earlier version of the code, " and ``clauses`` (e.g.
+    :data:`STEP_RULE_HALVINGS`); None for a result of the current scripts or without clauses."""
+    if (summary.get("machine") or {}).get("cpu_model") or not clauses:
+        return None
+    return "made with an earlier version of the code, " + " and ".join(clauses)
+
+
+def md_table(head, rows, align: str | None = None) -> list[str]:
+    """Lines of a markdown table: ``head`` the column titles, ``rows`` lists of cells, ``align`` one
+    letter per column (``l`` or ``r``; default: the first column left, the others right)."""
+    align = align or "l" + "r" * (len(head) - 1)
+    sep = "|" + "".join("---|" if c == "l" else "---:|" for c in align)
+    return ["| " + " | ".join(map(str, head)) + " |", sep, *("| " + " | ".join(map(str, r)) + " |" for r in rows)]
+
+
+def _missing(v) -> bool:
+    return v is None or (isinstance(v, float) and not math.isfinite(v))
+
+
+def num(v, fmt: str = ".2f") -> str:
+    """``v`` formatted, ``–`` for None or NaN."""
+    return "–" if _missing(v) else format(v, fmt)
+
+
+def pm(v, se=None, fmt: str = ".2f") -> str:
+    """``v ± se`` (``v`` alone without ``se``; ``–`` for None); a ``+`` in ``fmt`` signs ``v`` only."""
+    if _missing(v):
+        return "–"
+    return format(v, fmt) + ("" if _missing(se) else f" ± {format(se, fmt.replace('+', ''))}")
+
+
+def pct(p, se=None) -> str:
+    """A fraction as a percentage (two decimals below 1 %), with its standard error if given."""
+    if _missing(p):
+        return "–"
+    fmt = ".2f" if 0 < abs(p) < 0.01 else ".1f"
+    return f"{100 * p:{fmt}}" + ("" if _missing(se) else f" ± {100 * se:{fmt}}") + " %"
+
+
+def stored(path: Path, script: str) -> dict:
+    """The stored result ``path`` (JSON) for ``--tables``; exits naming it if it does not exist."""
+    path = Path(path)
+    if not path.is_file():
+        raise SystemExit(
+            f"--tables: {path} does not exist: run python experiments/{script} (with the same --out) first"
+        )
+    return json.loads(path.read_text())
+
+
+def write_markdown(path: Path, text: str) -> Path:
+    """Write a table file (ending in one newline); returns its path."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(text.rstrip("\n") + "\n")
+    return path
 
 
 def sweet_spot_markdown(columns: dict[str, dict]) -> list[str]:
@@ -247,24 +412,24 @@ def sweet_spot_markdown(columns: dict[str, dict]) -> list[str]:
 
     ``columns``: label -> {"design": {name: value}, "fresh": :func:`figures` dict}."""
     labels = list(columns)
-    lines = ["| | " + " | ".join(labels) + " |", "|---|" + "---:|" * len(labels)]
+    rows = []
     for v in VARIABLES:
         fmt = ".5f" if v.name == "i_t" else (".4f" if v.name == "mass" else ".2f")
-        vals = [format(columns[k]["design"][v.name], fmt) for k in labels]
-        lines.append(f"| {v.name} [{v.unit}] | " + " | ".join(vals) + " |")
-    for key, name, fmt in (
-        ("distance_m", "distance [m]", ".2f"),
-        ("f2_m", "F2, fresh [m]", ".3f"),
-        ("expected_legal_m", "expected legal distance, fresh [m]", ".2f"),
-        ("foul_fraction", "foul fraction, fresh", ".3f"),
-    ):
-        vals = []
-        for k in labels:
-            fr = columns[k]["fresh"]
-            se = fr.get(key.replace("_m", "_se_m")) if key in ("f2_m", "expected_legal_m") else None
-            vals.append(format(fr[key], fmt) + (f" ± {se:{fmt}}" if se is not None else ""))
-        lines.append(f"| {name} | " + " | ".join(vals) + " |")
-    return lines
+        rows.append([f"{v.name} [{v.unit}]", *(format(columns[k]["design"][v.name], fmt) for k in labels)])
+    fresh = [columns[k]["fresh"] for k in labels]
+    rows += [
+        ["distance [m]", *(num(f["distance_m"]) for f in fresh)],
+        ["F2, fresh [m]", *(pm(f["f2_m"], f.get("f2_se_m"), ".3f") for f in fresh)],
+        [
+            "expected legal distance, fresh [m]",
+            *(pm(f["expected_legal_m"], f.get("expected_legal_se_m")) for f in fresh),
+        ],
+        ["fouls, fresh", *(pct(f["foul_fraction"]) for f in fresh)],
+    ]
+    return md_table(["", *labels], rows)
+
+
+# ----------------------------------------------------------------------------- figures
 
 
 def plot_fronts(path: Path, fronts: list[dict], title: str):

@@ -25,10 +25,11 @@ I_T is "relatively high" and its mass "almost the lowest permissible".
 Usage::
 
     python experiments/designer.py [--pop 200] [--generations 150] [--n 30] [--sweep-points 11]
-                                   [--n-fresh 2048] [--quick] [--out DIR]
+                                   [--n-fresh 2048] [--quick] [--out DIR] [--tables]
 
-writes ``designer.json``, ``front.csv``, ``sweep.csv`` and ``designer.png`` into
-``experiments/results/designer/``.
+writes ``designer.json``, its table ``summary.md``, ``front.csv``, ``sweep.csv`` and ``designer.png``
+into ``experiments/results/designer/``; ``--tables`` writes ``summary.md`` again from the stored
+``designer.json``.
 """
 
 from __future__ import annotations
@@ -46,7 +47,21 @@ use_cpu_devices()  # one XLA CPU device per core, before JAX starts
 import jax  # noqa: E402
 import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
-from common import SubsetProblem, fresh_stats  # noqa: E402
+from common import (  # noqa: E402
+    STEP_RULE_HALVINGS,
+    TABLES_HELP,
+    SubsetProblem,
+    command,
+    earlier,
+    fresh_stats,
+    machine,
+    md_table,
+    pct,
+    pm,
+    stored,
+    table_line,
+    write_markdown,
+)
 
 from discus_jax import pareto  # noqa: E402
 from discus_jax.variables import GA_HIGH, GA_LOW, NAMES, SWEET_SPOT, VARIABLES  # noqa: E402
@@ -72,6 +87,66 @@ def sweep(prob: SubsetProblem, points: int):
     return rows
 
 
+def markdown(summary: dict) -> str:
+    """The figures of ``designer.json`` as markdown: per equipment variable the front's spread, its
+    correlations along the front and the one-at-a-time sweep; the sweet spot beside Table 2's equipment."""
+    sc, fr = summary["scale"], summary["front"]
+    rows = []
+    for nm in summary["sweep_order"]:
+        v = fr["per_variable"][nm]
+        i = NAMES.index(nm)
+        fmt = ".5f" if nm == "i_t" else (".4f" if nm == "mass" else ".2f")
+        rows.append(
+            [f"{nm} [{v['unit']}]", f"{GA_LOW[i]:g}-{GA_HIGH[i]:g}", f"{max(v['normalized_min'], 0.0):.2f}-{min(v['normalized_max'], 1.0):.2f}",
+             f"{v['normalized_sd']:.2f}", f"{v['corr_with_distance']:+.2f} / {v['corr_with_f2']:+.2f}",
+             f"{summary['sweep_distance_range'][nm]['range_m']:.2f}", format(v["sweet_spot"], fmt), format(v["table2"], fmt)]
+        )  # fmt: skip
+    fresh = []
+    for what, f in (
+        ("the front's sweet spot", summary["sweet_spot"]["fresh"]),
+        ("Table 2's equipment", summary["table2_fresh"]),
+    ):
+        fresh.append(
+            [what, f"{f['distance_m']:.2f}", pm(f["f2_m"], f["f2_se_m"], ".3f"),
+             pm(f["expected_legal_m"], f["expected_legal_se_m"]), pct(f["foul_fraction"], f.get("foul_fraction_se"))]
+        )  # fmt: skip
+    seed = summary["seed"]
+    fresh.append(["seed's sweet spot (Table 2, equipment and skill optimized)", f"{seed['distance_m']:.2f}",
+                  f"{seed['f2_table2_m']} (Table 2) / {seed['f2_text_m']} (text)", "not given", "not given"])  # fmt: skip
+    (d0, d1), (f0, f1) = fr["distance_range_m"], fr["f2_range_m"]
+    lines = [
+        "The thrower's 8 skill variables fixed at Table 2's release (perturbed by Table 1's MC ranges, as the "
+        "equipment is), the six equipment variables optimized in Table 1's GA box by NSGA-II (population "
+        f"{sc['pop']}, {sc['generations']} generations, n = {sc['n']}, seed {sc['seed']}) at 26 m/s. The front: "
+        f"{fr['size']} designs, {d0:.2f}-{d1:.2f} m, search F2 {f0:.2f}-{f1:.2f} m (n = {sc['n']} estimates). Per "
+        "variable: the front's values normalized to the GA range, their spread, their correlation with distance and "
+        "F2 along the front, and the nominal distance change of a one-at-a-time sweep over the whole GA range (the "
+        "other 13 at Table 2's values).",
+        "",
+        *md_table(
+            [
+                "variable",
+                "GA range",
+                "front, normalized",
+                "front's normalized sd",
+                "corr. with distance / F2",
+                "sweep over the GA range: distance change [m]",
+                "sweet spot",
+                "Table 2",
+            ],
+            rows,
+            "llrrrrrr",
+        ),  # fmt: skip
+        "",
+        f"Re-evaluated on n = {sc['n_fresh']:,} fresh perturbations (± one standard error):",
+        "",
+        *md_table(["design", "distance [m]", "F2, fresh [m]", "expected legal distance, fresh [m]", "fouls"], fresh),
+        "",
+        table_line(summary, "python experiments/designer.py", earlier(summary, STEP_RULE_HALVINGS)),
+    ]
+    return "\n".join(lines)
+
+
 def main(argv=None):
     here = Path(__file__).resolve().parent
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
@@ -83,7 +158,12 @@ def main(argv=None):
     p.add_argument("--sweep-points", type=int, default=11)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--quick", action="store_true", help="pop 16, 3 generations, n 4, 64 fresh, 3 sweep points")
+    p.add_argument("--tables", action="store_true", help=TABLES_HELP)
     a = p.parse_args(argv)
+    if a.tables:
+        summary = stored(a.out / "designer.json", "designer.py")
+        print(f"wrote {write_markdown(a.out / 'summary.md', markdown(summary))}")
+        return summary
     if a.quick:
         a.pop, a.generations, a.n, a.n_fresh, a.sweep_points = 16, 3, 4, 64, 3
     if a.pop < 4 or a.pop % 2 or a.generations < 1 or a.n < 2 or a.n_fresh < 2 or a.sweep_points < 2:
@@ -147,10 +227,13 @@ def main(argv=None):
         "sweep_distance_range": sweep_range,
         "sweep_order": order,
         "seed": SEED,
+        "command": command(__file__, argv),
+        "machine": machine(),
         "wall_time_s": time.perf_counter() - t0,
     }
     a.out.mkdir(parents=True, exist_ok=True)
     (a.out / "designer.json").write_text(json.dumps(summary, indent=2) + "\n")
+    write_markdown(a.out / "summary.md", markdown(summary))
     with open(a.out / "front.csv", "w", newline="") as f:
         w = csv.writer(f)
         w.writerow([*EQUIP, "distance_m", "f2_m"])

@@ -27,6 +27,7 @@ reported figure; with a slope near -1/2 a 24 % error in the sd is a factor of ab
 Usage::
 
     python experiments/f2_sampling.py [--quick]   # writes experiments/results/f2_sampling.{json,md,png}
+    python experiments/f2_sampling.py --tables    # writes f2_sampling.md again from the stored JSON
 """
 
 from __future__ import annotations
@@ -43,6 +44,7 @@ N_DEVICES = use_cpu_devices()  # one XLA CPU device per core, before JAX starts
 
 import jax  # noqa: E402
 import numpy as np  # noqa: E402
+from common import TABLES_HELP, command, machine, md_table, num, pct, stored, table_line, write_markdown  # noqa: E402
 
 from discus_jax.batch import BACKENDS, make_batch_simulator  # noqa: E402
 from discus_jax.robustness import make_robust_evaluator  # noqa: E402
@@ -174,63 +176,78 @@ def samples_to_match(results, samplers, match_n: int, reference: str = "mc") -> 
 
 
 def markdown(res) -> str:
-    c = res["candidate"]
+    """The figures of ``f2_sampling.json`` as markdown: every (sampler, n), the seed's two beside them,
+    and the samples each sampler needs to match plain MC at ``--match-n``."""
+    c, s, k = res["candidate"], SEED_PAPER, res["trials"]
+    rows = [
+        [r["sampler"], f"{r['n']:,}", f"{r['mean_f2_m']:.3f}", f"{r['sd_f2_m']:.4f}", f"{r['mean_f2_se_m']:.4f}",
+         f"{r['min_f2_m']:.3f}", f"{r['max_f2_m']:.3f}", pct(r["foul_fraction"])]
+        for r in res["results"]
+    ]  # fmt: skip
+    rows += [
+        [f"seed ({s['sampler']}, {s['candidate_distance_m']:g} m candidate)", f"{n:,}", "–", f"{sd:g}", "–", "–", "–", "–"]
+        for n, sd in ((50, s["sd_n50_m"]), (10_000, s["sd_n10000_m"]))
+    ]  # fmt: skip
     lines = [
-        "# F2 sampling study (seed Fig. 7)",
+        f"Candidate: a design of nominal distance {c['distance_m']:.2f} m ({c['how']}). {k} independent estimates "
+        f"of F2 (eq 18) per sampler and n; {res['formulation']} formulation, {res['dtype']}.",
         "",
-        f"Candidate: nominal distance {c['distance_m']:.2f} m ({c['how']}).",
-        f"{res['trials']} independent estimates of F2 (eq 18) per (sampler, n); inertial formulation, float32, "
-        f"{res['device']['count']} {res['device']['platform']} device(s). sd = sample standard deviation "
-        "(ddof 1) of the 10 estimates.",
-        "",
-        "| sampler | n | mean F2 [m] | sd of F2 over 10 trials [m] | delta-method SE [m] | min [m] | max [m] "
-        "| foul fraction | time [s] |",
-        "|---|---:|---:|---:|---:|---:|---:|---:|---:|",
+        *md_table(
+            [
+                "sampler",
+                "n",
+                "mean F2 [m]",
+                f"sd of F2 over {k} estimates [m]",
+                "delta-method SE of one estimate [m]",
+                "min [m]",
+                "max [m]",
+                "fouls",
+            ],
+            rows,
+            "llrrrrrr",
+        ),  # fmt: skip
     ]
-    for r in res["results"]:
-        lines.append(
-            f"| {r['sampler']} | {r['n']:,} | {r['mean_f2_m']:.3f} | {r['sd_f2_m']:.4f} | {r['mean_f2_se_m']:.4f} | "
-            f"{r['min_f2_m']:.3f} | "
-            f"{r['max_f2_m']:.3f} | {r['foul_fraction']:.3f} | {r['wall_time_s']:.1f} |"
-        )
-    s = SEED_PAPER
-    lines += [
-        f"| seed paper (mc, 78 m candidate) | 50 | – | {s['sd_n50_m']} | – | – | – | – | – |",
-        f"| seed paper (mc, 78 m candidate) | 10,000 | – | {s['sd_n10000_m']} | – | – | – | – | – |",
-        "",
-        "Ratio sd(n = 50) / sd(n = 10,000): "
-        + ", ".join(f"{k} {v:.1f}" for k, v in res["sd_ratio_50_over_10000"].items())
-        + f" (1/sqrt(n) scaling predicts {np.sqrt(10000 / 50):.1f}; the seed's mc: "
-        f"{s['sd_n50_m'] / s['sd_n10000_m']:.1f}).",
-        "",
-    ]
+    ratio = res.get("sd_ratio_50_over_10000") or {}
+    if ratio:
+        lines += [
+            "",
+            "sd(n = 50) / sd(n = 10,000): "
+            + ", ".join(f"{name} {v:.1f}" for name, v in ratio.items())
+            + f"; 1/sqrt(n) predicts {np.sqrt(10000 / 50):.1f}, the seed's plain MC gives "
+            f"{s['sd_n50_m'] / s['sd_n10000_m']:.1f}.",
+        ]
     m = res.get("samples_to_match")
     if m:
-        lines += [
-            f"## Samples to match {m['reference']}",
-            "",
-            f"Targets: (a) the measured sd of its {res['trials']} estimates, {m['target_sd_m']:.4f} m (itself uncertain "
-            f"by about 24 %); (b) its delta-method standard error, {m['target_delta_se_m']:.4f} m (the mean over the "
-            "trials of the iid formula, from all their samples: the precise value of plain MC's scatter).",
-            "",
-            "| sampler | n to match (a), power-law fit | n to match (a), bracketing rungs | n to match (b), "
-            "power-law fit | fitted slope of log sd over log n |",
-            "|---|---:|---:|---:|---:|",
-        ]
+        match = []
         for smp, v in m["samplers"].items():
             br = v["n_to_match_bracket"]
             br = "not reached" if br is None else (br if isinstance(br, str) else f"{br:,.0f}")
-            lines.append(
-                f"| {smp} | {v['n_to_match_fit']:,.0f} | {br} | {v['n_to_match_fit_delta_se_target']:,.0f} | "
-                f"{v['slope_log_sd_per_log_n']:.2f} |"
-            )
+            match.append(
+                [smp, num(v["n_to_match_fit"], ",.0f"), br, num(v["n_to_match_fit_delta_se_target"], ",.0f"),
+                 f"{v['slope_log_sd_per_log_n']:.2f}"]
+            )  # fmt: skip
         lines += [
             "",
-            "Fit: least squares of log sd on log n over every n of the sampler; bracketing: log-log linear "
-            "interpolation between the first two rungs whose sds bracket the target. The sd of 10 estimates is "
-            "uncertain by about 24 % (normal theory), a factor of about 1.5 in n at slope -1/2.",
+            f"Samples to match {m['reference']} (per sampler): target (a) is the measured sd of its {k} "
+            f"estimates, {m['target_sd_m']:.4f} m (itself uncertain by about {100 / np.sqrt(2 * (k - 1)):.0f} %), "
+            f"target (b) its delta-method standard error, {m['target_delta_se_m']:.4f} m (the iid formula on all "
+            "the samples of its trials).",
             "",
+            *md_table(
+                [
+                    "sampler",
+                    "n to match (a), power-law fit",
+                    "n to match (a), bracketing rungs",
+                    "n to match (b), power-law fit",
+                    "fitted slope of log sd over log n",
+                ],
+                match,
+            ),  # fmt: skip
+            "",
+            "Fit: least squares of log sd on log n over every n of the sampler, solved for the target; bracketing: "
+            "log-log linear interpolation between the first two rungs whose sds bracket the target.",
         ]
+    lines += ["", table_line(res, "python experiments/f2_sampling.py")]
     return "\n".join(lines)
 
 
@@ -255,7 +272,12 @@ def main(argv=None):
         "--backend", default="auto", choices=BACKENDS, help="batch backend (default auto: the native kernel)"
     )
     p.add_argument("--quick", action="store_true", help="n 16 and 64 only, 4 trials, a short climb (smoke run)")
+    p.add_argument("--tables", action="store_true", help=TABLES_HELP)
     a = p.parse_args(argv)
+    if a.tables:
+        res = stored(a.out / "f2_sampling.json", "f2_sampling.py")
+        print(f"wrote {write_markdown(a.out / 'f2_sampling.md', markdown(res))}")
+        return
     if a.quick:
         a.n, a.ladder, a.match_n, a.trials = [16, 64], [], 64, 4
     a.out.mkdir(parents=True, exist_ok=True)
@@ -315,10 +337,12 @@ def main(argv=None):
             "host": platform.node(),
         },
         "jax": jax.__version__,
+        "command": command(__file__, argv),
+        "machine": machine(),
         "wall_time_s": time.perf_counter() - t0,
     }
     (a.out / "f2_sampling.json").write_text(json.dumps(res, indent=2) + "\n")
-    (a.out / "f2_sampling.md").write_text(markdown(res))
+    write_markdown(a.out / "f2_sampling.md", markdown(res))
     _plot(a.out / "f2_sampling.png", res)
     print(markdown(res))
     print(f"wrote {a.out / 'f2_sampling.json'}, .md, .png ({res['wall_time_s']:.0f} s)")

@@ -21,10 +21,11 @@ same nodes, so the maximum can fall between nodes). `--hysteresis` adds the fall
 
 Usage::
 
-    python experiments/fig4_fig9_coefficients.py [--method NAME] [--hysteresis] [--quick] [--out DIR]
+    python experiments/fig4_fig9_coefficients.py [--method NAME] [--hysteresis] [--quick] [--out DIR] [--tables]
 
-writes ``fig4_coefficients.png``, ``fig9_cl_geometries.png``, ``coefficients.csv`` (every 0.5°) and
-``summary.json`` into ``experiments/results/fig4_fig9_coefficients/`` (or DIR).
+writes ``fig4_coefficients.png``, ``fig9_cl_geometries.png``, ``coefficients.csv`` (every 0.5°),
+``summary.json`` and its table ``summary.md`` into ``experiments/results/fig4_fig9_coefficients/``
+(or DIR); ``--tables`` writes ``summary.md`` again from the stored ``summary.json``.
 """
 
 from __future__ import annotations
@@ -38,6 +39,7 @@ from pathlib import Path
 import jax
 import jax.numpy as jnp
 import numpy as np
+from common import TABLES_HELP, command, machine, md_table, stored, table_line, write_markdown
 
 from discus_jax import aero
 from discus_jax.variables import design, to_si
@@ -82,6 +84,79 @@ def stall_angle(aoa, cl):
     return float(aoa[int(np.argmax(cl))])
 
 
+def markdown(summary: dict) -> str:
+    """The figures of ``summary.json`` as markdown: the 25° anchors of Fig. 4, the stall angles of
+    Fig. 9 and, with ``--hysteresis``, where the two branches differ (the seed's values beside ours)."""
+    seed, ours = summary["seed"], summary["ours"]
+    # a summary stored by the script's first version names the flown interpolant "smooth" (the Shepard blend)
+    stored_method = summary.get("method", "smooth")
+    method = {"smooth": "shepard"}.get(stored_method, stored_method)  # "smooth" is the Shepard blend's older name
+    anchors = [
+        [k.upper(), f"{ours['anchor_reference_25deg'][k]:.3f}", f"{seed['anchor_fine_mesh'][k]:.2f}",
+         f"{seed['anchor_coarse_mesh'][k]:.2f}"]
+        for k in ("cd", "cl", "cm")
+    ]  # fmt: skip
+    stall = []
+    for name in ("minimum", "maximum", "sweet_spot", "reference"):
+        st = ours["stall"][name]
+        node = st.get("node_deg", st.get("smooth_node_deg"))
+        cl_max = st.get("cl_max", st.get("cl_max_smooth"))
+        geo = ", ".join(f"{v:g}" for v in summary["geometries_mm"][name])
+        stall.append(
+            [f"{name.replace('_', ' ')} ({geo})", f"{node:.1f}", f"{st['spline_deg']:.2f}", f"{cl_max:.3f}",
+             str(seed["stall_deg"].get(name, "not given"))]
+        )  # fmt: skip
+    lines = [
+        f"Reference discus (D_FCA, R_MR, THK, w) = {', '.join(f'{v:g}' for v in summary['geometries_mm']['reference'])} "
+        f"mm at AoA {seed['anchor_aoa_deg']:g}°, rising branch, `{method}` interpolant:",
+        "",
+        *md_table(["Fig. 4, coefficient at 25°", "ours", "seed, fine mesh", "seed, coarse mesh"], anchors),
+        "",
+        *md_table(
+            [
+                "Fig. 9, geometry (D_FCA, R_MR, THK, w) [mm]",
+                f"stall angle, `{method}` [deg]",
+                "stall angle, `spline` [deg]",
+                f"max CL, `{method}`",
+                "seed's stall angle [deg]",
+            ],
+            stall,
+        ),  # fmt: skip
+        "",
+        f"Stall angle: the AoA of the maximum CL of the rising branch on a {summary['aoa_step_deg']:g}° grid; "
+        f"`{method}` is piecewise linear in the AoA (its maximum is a table node, 5° apart), `spline` is C2 "
+        "through the same nodes.",
+    ]
+    h = ours.get("hysteresis")
+    if h:
+        lo, hi = h["cl_cm_branches_differ_deg"] or (None, None)
+        rise, fall = h["cl_at_30_rising_falling"]
+        lines += [
+            "",
+            *md_table(
+                ["hysteresis (reference discus)", "ours", "seed (EFD, Fig. 4)"],
+                [
+                    [
+                        "AoA where the CL and CM branches differ [deg]",
+                        f"{lo:.2f}-{hi:.2f}" if lo is not None else "none",
+                        "hysteresis in CL and CM",
+                    ],
+                    ["CL at 30°, rising / falling", f"{rise:.3f} / {fall:.3f}", "not given"],
+                    ["largest difference of CD between the branches", f"{h['cd_max_abs_difference']:.2g}", "none"],
+                ],
+            ),  # fmt: skip
+        ]
+    cmd = "python experiments/fig4_fig9_coefficients.py" + (" --hysteresis" if h else "")
+    note = None
+    if stored_method == "smooth":
+        note = (
+            "made with an earlier version of the script, which drew the piecewise-linear curves with the Shepard "
+            "blend across geometries (then named `smooth`; the default is now `rbf`)"
+        )
+    lines += ["", table_line(summary, cmd, note)]
+    return "\n".join(lines)
+
+
 def main(argv=None):
     here = Path(__file__).resolve().parent
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
@@ -94,7 +169,12 @@ def main(argv=None):
     )
     p.add_argument("--hysteresis", action="store_true", help="draw the falling-AoA branch too")
     p.add_argument("--quick", action="store_true", help="coarse AoA grid (1 deg) for a smoke run")
+    p.add_argument("--tables", action="store_true", help=TABLES_HELP)
     a = p.parse_args(argv)
+    if a.tables:
+        summary = stored(a.out / "summary.json", "fig4_fig9_coefficients.py")
+        print(f"wrote {write_markdown(a.out / 'summary.md', markdown(summary))}")
+        return summary
     t0 = time.perf_counter()
     step = 1.0 if a.quick else 0.05
     aoa = np.round(np.arange(0.0, 90.0 + step / 2, step), 6)
@@ -153,9 +233,12 @@ def main(argv=None):
         "aoa_step_deg": step,
         "stall_definition": f"AoA of max CL of the rising branch: node_deg with the {a.method} interpolant "
         "(piecewise linear in AoA: a 5-deg table node) and spline_deg with the spline one (C2 through the same nodes)",
+        "command": command(__file__, argv),
+        "machine": machine(),
         "wall_time_s": time.perf_counter() - t0,
     }
     (a.out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    write_markdown(a.out / "summary.md", markdown(summary))
     _plot_fig4(
         a.out / "fig4_coefficients.png", aoa, curves["reference"], nodes["reference"], node_aoa, anchors, a.method
     )

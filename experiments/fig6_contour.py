@@ -24,10 +24,11 @@ this model over these two variables.
 
 Usage::
 
-    python experiments/fig6_contour.py [--vars gamma pitch] [--quick] [--out DIR]
+    python experiments/fig6_contour.py [--vars gamma pitch] [--quick] [--out DIR] [--tables]
 
-writes ``fig6_contour.png``, ``grid.csv``, ``mc_points.csv`` and ``summary.json`` into
-``experiments/results/fig6_contour/`` (or DIR).
+writes ``fig6_contour.png``, ``grid.csv``, ``mc_points.csv``, ``summary.json`` and its table
+``summary.md`` into ``experiments/results/fig6_contour/`` (or DIR); ``--tables`` writes
+``summary.md`` again from the stored ``summary.json``.
 """
 
 from __future__ import annotations
@@ -47,7 +48,7 @@ N_DEVICES = use_cpu_devices()  # one XLA CPU device per core, before JAX starts
 import jax  # noqa: E402
 import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
-from common import statistics  # noqa: E402
+from common import TABLES_HELP, command, machine, md_table, pct, statistics, stored, table_line, write_markdown  # noqa: E402
 
 from discus_jax.batch import make_batch_simulator  # noqa: E402
 from discus_jax.robustness import evaluate, fly  # noqa: E402
@@ -77,6 +78,39 @@ def perturbed(x0, key, n: int, sampler, dtype) -> np.ndarray:
     return perturbed_designs(x0[None], delta, np)[0, 1:]
 
 
+def markdown(summary: dict) -> str:
+    """The figures of ``summary.json`` as markdown (the seed's beside ours)."""
+    o, seed = summary["ours"], summary["seed"]
+    (va, vb), (ua, ub) = summary["vars"], summary["units"]
+    best = o["grid_best_in_sector"]
+    n, nc = o["n"], o["n_converged"]
+    seed_f2 = f"{seed['f2_table2_m']} (Table 2) / {seed['f2_text_m']} (text)"
+    rows = [
+        ["distance of Table 2's design [m]", f"{o['distance_table2_m']:.2f}", f"{-seed['f1_m']:.2f}"],
+        [f"F2, n = {n}, all 14 variables perturbed [m]", f"{o['f2_all14_m']:.3f}", seed_f2 + f", n = {seed['n']}"],
+        [f"F2, n = {n}, {va} and {vb} only [m]", f"{o['f2_two_vars_m']:.3f}", "not given"],
+        [f"F2, n = {nc:,}, all 14 (converged) [m]", f"{o['f2_all14_converged_m']:.3f}", "not given"],
+        [f"fouls, n = {nc:,}", pct(o["foul_fraction_converged"]), "not given"],
+        [
+            f"grid's longest in-sector throw: {va} [{ua}], {vb} [{ub}], distance [m]",
+            f"{best['x'][0]:.2f}, {best['x'][1]:.2f}, {best['distance_m']:.2f}",
+            "not given",
+        ],
+        [f"its F2, n = {nc:,}, all 14 [m]", f"{o['grid_best_f2_all14_converged_m']:.3f}", "not given"],
+    ]
+    span = summary["span_mc_half_widths"]
+    lines = [
+        f"The map: {va} × {vb} over ± {span:g} MC half-widths ({summary['mc_half_widths'][0]:g} {ua}, "
+        f"{summary['mc_half_widths'][1]:g} {ub}) around Table 2's design, a {summary['grid']} × {summary['grid']} "
+        f"grid; {pct(o['grid_in_sector_fraction'])} of it lands in the sector.",
+        "",
+        *md_table(["", "ours", "seed"], rows),
+        "",
+        table_line(summary, "python experiments/fig6_contour.py"),
+    ]
+    return "\n".join(lines)
+
+
 def main(argv=None):
     here = Path(__file__).resolve().parent
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
@@ -88,7 +122,12 @@ def main(argv=None):
     p.add_argument("--n-converged", type=int, default=10_000, help="fresh samples for the converged F2")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--quick", action="store_true", help="grid 15, n 20, converged n 500 (smoke run)")
+    p.add_argument("--tables", action="store_true", help=TABLES_HELP)
     a = p.parse_args(argv)
+    if a.tables:
+        summary = stored(a.out / "summary.json", "fig6_contour.py")
+        print(f"wrote {write_markdown(a.out / 'summary.md', markdown(summary))}")
+        return summary
     if a.vars[0] == a.vars[1]:
         p.error(f"--vars = {a.vars}: two different variables needed")
     if a.quick:
@@ -170,9 +209,12 @@ def main(argv=None):
             "grid_in_sector_fraction": float(ins.mean()),
         },
         "devices": N_DEVICES,
+        "command": command(__file__, argv),
+        "machine": machine(),
         "wall_time_s": time.perf_counter() - t0,
     }
     (a.out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    write_markdown(a.out / "summary.md", markdown(summary))
     _plot(a.out / "fig6_contour.png", a, A, B, D, S, x0, ia, ib, half, P2, P14, best, summary["ours"])
 
     u = summary["units"]

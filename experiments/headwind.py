@@ -26,7 +26,8 @@ Usage::
 
     python experiments/headwind.py [--pop 200 --generations 150 --mc-samples 30] [--seeds 0] [--quick]
 
-writes ``headwind.png``, ``sweet_spots.csv``, ``summary.json``, ``summary.md`` and the run
+``--tables`` writes ``summary.md`` again from the stored ``summary.json``. A run writes
+``headwind.png``, ``sweet_spots.csv``, ``summary.json``, its table ``summary.md`` and the run
 folders ``still_seed<S>/``, ``head_seed<S>/`` (``pareto.csv``, ``history.csv``, ``run.json``,
 ``sweet_spot.json``, ``pareto.png``) into ``experiments/results/headwind/``.
 """
@@ -36,7 +37,6 @@ from __future__ import annotations
 import argparse
 import csv
 import json
-import os
 import time
 from pathlib import Path
 
@@ -47,14 +47,25 @@ N_DEVICES = use_cpu_devices()  # one XLA CPU device per core, before JAX starts
 import jax  # noqa: E402
 import numpy as np  # noqa: E402
 from common import (  # noqa: E402
+    STEP_RULE_HALVINGS,
+    TABLES_HELP,
+    command,
+    earlier,
     fresh_stats,
     hypervolume,
+    machine,
     max_aoa,
+    md_table,
+    pct,
     plot_fronts,
+    pm,
     run_or_reuse,
     stall_angles,
+    stored,
     sweet_row,
     sweet_spot_markdown,
+    table_line,
+    write_markdown,
 )
 
 from discus_jax.aero import default_model  # noqa: E402
@@ -66,6 +77,128 @@ from discus_jax.optimization.runner import FINAL_BATCH  # noqa: E402
 from discus_jax.variables import NAMES, Conditions, as_dict  # noqa: E402
 
 FRESH_TAG = 0x4EAD_3A1D  # the sweet spots' fresh perturbations: a key no search uses
+
+
+def markdown(summary: dict) -> str:
+    """The figures of ``summary.json`` as markdown: per seed the fronts and the head-wind-minus-still
+    differences, the first seed's sweet spots (14 variables), every sweet spot flown in both winds,
+    their angles, and each front's best expected legal distance."""
+    sc, runs, u = summary["scale"], summary["runs"], summary["head_wind_m_s"]
+    seeds = sc["seeds"]
+    label = {"still": "still air", "head": f"{u:g} m/s head wind"}
+
+    def run(w, seed):
+        return runs[f"{w}_seed{seed}"]
+
+    fronts = []
+    for seed in seeds:
+        for w in ("still", "head"):
+            r = run(w, seed)
+            b = r["best_expected_legal_on_front"]
+            fronts.append(
+                [str(seed), label[w], str(r["front_size"]), f"{r['longest_throw_m']:.2f}",
+                 f"{r['hypervolume_fresh']:.2f} ({r['hypervolume_search']:.2f})",
+                 pm(b["expected_legal_m"], b["expected_legal_se_m"]), f"{b['distance_m']:.2f}", pct(b["foul_fraction"])]
+            )  # fmt: skip
+    diffs = [
+        [str(d["seed"]), f"{d['gain_longest_throw_m']:+.2f}",
+         pm(d["gain_best_expected_legal_on_front_m"], d["gain_best_expected_legal_on_front_se_m"], "+.2f"),
+         f"{d['gain_distance_m']:+.2f}", pm(d["gain_expected_legal_m"], d["gain_expected_legal_se_m"], "+.2f"),
+         f"{d['reoptimization_gain_in_head_wind_m']:+.2f}"]
+        for d in summary["head_wind_vs_still"]
+    ]  # fmt: skip
+    s0 = seeds[0]
+    cols = {
+        f"{label[w]} sweet spot, in {label[w]}": {
+            "design": run(w, s0)["sweet_spot"]["design"],
+            "fresh": run(w, s0)["sweet_spot"]["in_both_winds"][w],
+        }
+        for w in ("still", "head")
+    }
+    cross, angles = [], []
+    for seed in seeds:
+        for w in ("still", "head"):
+            sw = run(w, seed)["sweet_spot"]
+            for flown, f in sw["in_both_winds"].items():
+                cross.append(
+                    [f"{label[w]}, seed {seed}", label[flown], f"{f['distance_m']:.2f}", pm(f["f2_m"], f["f2_se_m"], ".3f"),
+                     pm(f["expected_legal_m"], f["expected_legal_se_m"]), pct(f["foul_fraction"])]
+                )  # fmt: skip
+            g = sw["angles_own_wind"]
+            angles.append(
+                [f"{label[w]}, seed {seed}", f"{g['release_aoa_deg']:.1f}", f"{g['max_abs_aoa_deg']:.1f}",
+                 f"{g['stall_deg']:.1f}", f"{g['flight_time_s']:.2f}"]
+            )  # fmt: skip
+    first = next(iter(runs.values()))
+    fresh_n = first["sweet_spot"]["in_both_winds"]["still"]["n"]
+    front_n = first["best_expected_legal_on_front"]["n"]
+    lines = [
+        f"NSGA-II, population {sc['pop']}, {sc['generations']} generations, n = {sc['mc_samples']} perturbations per "
+        f"design, survivors resampled; each final front re-estimated on n = {sc['final_samples']:,} fresh "
+        f"perturbations per member; the two runs of a seed differ only in the wind ((0, 0, 0) or (−{u:g}, 0, 0) m/s). "
+        f"Every front member's expected legal distance on n = {front_n:,} more in its own wind (the best of them is "
+        "the maximum of noisy estimates: optimistic by up to a few standard errors); the sweet spots (the library's "
+        f"knee rule on the fresh front) flown on n = {fresh_n:,} new perturbations in both winds. Hypervolume "
+        "reference (distance, F2) = (0 m, 5 m); ± one standard error.",
+        "",
+        *md_table(
+            [
+                "seed",
+                "wind",
+                "front members",
+                "longest throw [m]",
+                "hypervolume, fresh F2 (search F2)",
+                "best expected legal distance on the front [m]",
+                "its distance [m]",
+                "its fouls",
+            ],
+            fronts,
+            "llrrrrrr",
+        ),  # fmt: skip
+        "",
+        *md_table(
+            [
+                "seed",
+                "head − still: longest throw [m]",
+                "head − still: best expected legal distance on the front [m]",
+                "head − still, sweet spots in their own wind: distance [m]",
+                "expected legal distance [m]",
+                "head-wind − still-air sweet spot, both in the head wind: expected legal distance [m]",
+            ],
+            diffs,
+        ),  # fmt: skip
+        "",
+        f"The sweet spots of seed {s0}:",
+        "",
+        *sweet_spot_markdown(cols),
+        "",
+        *md_table(
+            ["sweet spot", "flown in", "distance [m]", "F2, fresh [m]", "expected legal distance, fresh [m]", "fouls"],
+            cross,
+            "llrrrr",
+        ),
+        "",
+        *md_table(
+            [
+                "sweet spot, in its own wind",
+                "release AoA [deg]",
+                "max abs AoA in flight [deg]",
+                "stall angle [deg]",
+                "flight time [s]",
+            ],
+            angles,
+        ),  # fmt: skip
+        "",
+        f"Verdict on the best expected legal distance on the fronts (head − still beyond two standard errors in "
+        f"every seed, either way): {summary['verdict']}.",
+        "",
+        table_line(
+            summary,
+            "python experiments/headwind.py" + ("" if seeds == [0] else " --seeds " + " ".join(map(str, seeds))),
+            earlier(summary, STEP_RULE_HALVINGS),
+        ),
+    ]
+    return "\n".join(lines)
 
 
 def main(argv=None):
@@ -83,13 +216,17 @@ def main(argv=None):
     p.add_argument("--backend", default="auto", choices=BACKENDS, help="batch backend (default auto)")
     p.add_argument("--reuse", action="store_true", help="reuse finished run folders of the same configuration")
     p.add_argument("--quick", action="store_true", help="pop 16, 3 generations, n 4, 4 / 16 fresh (smoke run)")
+    p.add_argument("--tables", action="store_true", help=TABLES_HELP)
     a = p.parse_args(argv)
+    if a.tables:
+        summary = stored(a.out / "summary.json", "headwind.py")
+        print(f"wrote {write_markdown(a.out / 'summary.md', markdown(summary))}")
+        return summary
     if a.quick:
         a.pop, a.generations, a.mc_samples, a.final_samples, a.fresh_n, a.front_n = FINAL_BATCH, 3, 4, 4, 16, 16
     if a.head_wind <= 0:
         p.error("--head-wind > 0 needed")
     t_all = time.perf_counter()
-    load0 = list(os.getloadavg())
     a.out.mkdir(parents=True, exist_ok=True)
     winds = {"still": (0.0, 0.0, 0.0), "head": (-a.head_wind, 0.0, 0.0)}
 
@@ -152,7 +289,6 @@ def main(argv=None):
             "max_height_m": float(np.asarray(fl.max_height)[0]),
         }
 
-    seed0 = a.seeds[0]
     summary: dict = {
         "study": "14-variable re-optimization for a head wind; the seed has no wind",
         "convention": "head wind u > 0: wind = (-u, 0, 0) m/s (against the throw, towards -X_E)",
@@ -168,7 +304,6 @@ def main(argv=None):
         },
         "runs": {},
         "devices": N_DEVICES,
-        "load_average_at_start": load0,
     }
     for (label, seed), r in runs.items():
         f = r["front"]
@@ -255,58 +390,13 @@ def main(argv=None):
         f"NSGA-II, pop {a.pop}, {a.generations} generations, n = {a.mc_samples}; "
         f"F2 re-estimated on n = {a.final_samples} fresh perturbations",
     )
-    cols = {}
-    for label in winds:
-        r = runs[(label, seed0)]
-        cols[f"{label} sweet spot in {label}"] = {
-            "design": as_dict(r["front"]["X"][r["sweet_row"]]),
-            "fresh": cross[(label, seed0, label)],
-        }
-    md = [
-        f"# Head-wind re-optimization (seed {seed0}; wind = (-{a.head_wind:g}, 0, 0) m/s)",
-        "",
-        f"NSGA-II pop {a.pop}, {a.generations} generations, n = {a.mc_samples}; sweet spots flown at "
-        f"n = {a.fresh_n} fresh perturbations.",
-        "",
-        *sweet_spot_markdown(cols),
-        "",
-        "| sweet spot | flown in | distance [m] | F2 fresh [m] | expected legal [m] | fouls |",
-        "|---|---|---:|---:|---:|---:|",
-    ]
-    for (label, seed, w), fr in cross.items():
-        md.append(
-            f"| {label} (seed {seed}) | {w} | {fr['distance_m']:.2f} | {fr['f2_m']:.3f} ± {fr['f2_se_m']:.3f} | "
-            f"{fr['expected_legal_m']:.2f} ± {fr['expected_legal_se_m']:.2f} | {fr['foul_fraction']:.1%} |"
-        )
-    md += [
-        "",
-        "| run | release AoA [deg] | max abs AoA [deg] | stall angle [deg] | flight time [s] |",
-        "|---|---:|---:|---:|---:|",
-    ]
-    for (label, seed), g in angles.items():
-        md.append(
-            f"| {label} (seed {seed}) | {g['release_aoa_deg']:.1f} | {g['max_abs_aoa_deg']:.1f} | "
-            f"{g['stall_deg']:.1f} | {g['flight_time_s']:.2f} |"
-        )
-    md += [
-        "",
-        f"Best expected legal distance over each front (n = {a.front_n} fresh perturbations per member, own wind; "
-        "the maximum of noisy estimates, so optimistic by up to a few SE):",
-        "",
-        "| run | member's distance [m] | F2 fresh [m] | expected legal [m] | fouls | longest throw on the front [m] |",
-        "|---|---:|---:|---:|---:|---:|",
-    ]
-    for (label, seed), b in best_legal.items():
-        md.append(
-            f"| {label} (seed {seed}) | {b['distance_m']:.2f} | {b['f2_m']:.3f} | {b['expected_legal_m']:.2f} ± "
-            f"{b['expected_legal_se_m']:.2f} | {b['foul_fraction']:.1%} | {runs[(label, seed)]['front']['distance_m'].max():.2f} |"
-        )
-    md += ["", f"Verdict: {summary['verdict']} (literature: a moderate head wind helps).", ""]
-    (a.out / "summary.md").write_text("\n".join(md))
+    summary["command"] = command(__file__, argv)
+    summary["machine"] = machine()
     summary["wall_time_s"] = time.perf_counter() - t_all
-    summary["load_average_at_end"] = list(os.getloadavg())
     (a.out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
-    print("\n".join(md))
+    md = markdown(summary)
+    write_markdown(a.out / "summary.md", md)
+    print(md)
     for s in per_seed:
         print(
             f"seed {s['seed']}: head-wind sweet spot in head wind vs still-air sweet spot in still air: "

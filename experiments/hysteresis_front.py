@@ -27,7 +27,8 @@ Usage::
     python experiments/hysteresis_front.py [--pop 200 --generations 150 --mc-samples 30]
         [--extra-front experiments/results/headwind/still_seed0] [--quick]
 
-writes ``hysteresis_front.png``, ``members.csv``, ``summary.json``, ``summary.md`` and the run
+``--tables`` writes ``summary.md`` again from the stored ``summary.json``. A run writes
+``hysteresis_front.png``, ``members.csv``, ``summary.json``, its table ``summary.md`` and the run
 folders ``off_seed<S>/``, ``on_seed<S>/`` into ``experiments/results/hysteresis_front/``.
 """
 
@@ -36,7 +37,6 @@ from __future__ import annotations
 import argparse
 import csv
 import json
-import os
 import time
 from pathlib import Path
 
@@ -47,14 +47,26 @@ N_DEVICES = use_cpu_devices()  # one XLA CPU device per core, before JAX starts
 import jax  # noqa: E402
 import numpy as np  # noqa: E402
 from common import (  # noqa: E402
+    STEP_RULE_HALVINGS,
+    TABLES_HELP,
+    command,
+    earlier,
     fresh_stats,
     hypervolume,
+    machine,
     max_aoa,
+    md_table,
+    num,
+    pct,
     plot_fronts,
+    pm,
     run_or_reuse,
     stall_angles,
+    stored,
     sweet_row,
     sweet_spot_markdown,
+    table_line,
+    write_markdown,
 )
 
 from discus_jax.batch import BACKENDS, make_batch_simulator  # noqa: E402
@@ -94,6 +106,87 @@ def fly_members(X, models, sims, size: int, pad_to: int):
     return out
 
 
+def markdown(summary: dict) -> str:
+    """The figures of ``summary.json`` as markdown: both fronts, which members stall and what the
+    falling branch costs them, and both sweet spots flown in both models (14 variables)."""
+    sc, runs, fronts = summary["scale"], summary["runs"], summary["fronts"]
+    lab = {"off": "without hysteresis", "on": "with hysteresis"}
+    front_rows = []
+    for name, fs in fronts.items():
+        m = name.split("_")[0]
+        r = runs.get(m) if name == f"{m}_seed{sc['seed']}" else None
+        c = fs["distance_change_stalling_m"]
+        other = fs["max_abs_distance_change_not_stalling_m"]
+        front_rows.append(
+            [f"optimized {lab[m]}" if r else name, str(fs["members"]),
+             "–" if r is None else f"{r['longest_throw_m']:.2f}",
+             "–" if r is None else f"{r['hypervolume_fresh']:.2f} ({r['hypervolume_search']:.2f})",
+             str(fs["stalling"]),
+             "–" if c["mean"] is None else f"{c['mean']:+.2f} ({c['min']:+.2f}, {c['max']:+.2f})",
+             num(other, ".4f"),
+             f"{fs['max_aoa_off_deg_range'][0]:.1f}-{fs['max_aoa_off_deg_range'][1]:.1f}",
+             f"{fs['stall_deg_range'][0]:.1f}-{fs['stall_deg_range'][1]:.1f}"]
+        )  # fmt: skip
+    cross = []
+    for m, r in runs.items():
+        sw = r["sweet_spot"]
+        for mm, f in sw["in_both_models"].items():
+            cross.append(
+                [f"optimized {lab[m]}", f"flown {lab[mm]}", f"{f['distance_m']:.2f}", pm(f["f2_m"], f["f2_se_m"], ".3f"),
+                 pm(f["expected_legal_m"], f["expected_legal_se_m"]), pct(f["foul_fraction"])]
+            )  # fmt: skip
+    stall = [
+        [f"optimized {lab[m]}", "yes" if r["sweet_spot"]["stalls"] else "no", f"{r['sweet_spot']['max_aoa_deg']:.1f}",
+         f"{r['sweet_spot']['stall_deg']:.1f}"]
+        for m, r in runs.items()
+    ]  # fmt: skip
+    cols = {
+        f"sweet spot optimized {lab[m]}, flown {lab[m]}": {
+            "design": r["sweet_spot"]["design"],
+            "fresh": r["sweet_spot"]["in_both_models"][m],
+        }
+        for m, r in runs.items()
+    }
+    lines = [
+        f"NSGA-II, population {sc['pop']}, {sc['generations']} generations, n = {sc['mc_samples']} perturbations per "
+        f"design, survivors resampled, seed {sc['seed']}; each final front re-estimated on n = {sc['final_samples']:,} "
+        "fresh perturbations per member. Every front member is flown in both models; it stalls when its max |AoA| "
+        "over the flight (without hysteresis) exceeds its geometry's stall angle. Hypervolume reference (distance, "
+        "F2) = (0 m, 5 m).",
+        "",
+        *md_table(
+            [
+                "front",
+                "members",
+                "longest throw [m]",
+                "hypervolume, fresh F2 (search F2)",
+                "members that stall",
+                "their distance change, with − without hysteresis: mean (min, max) [m]",
+                "largest change of the others [m]",
+                "max abs AoA in flight [deg]",
+                "stall angles [deg]",
+            ],
+            front_rows,
+        ),  # fmt: skip
+        "",
+        f"The sweet spots (the library's knee rule on each fresh front) on n = {sc['fresh_n']:,} new perturbations in "
+        "both models, ± one standard error:",
+        "",
+        *md_table(
+            ["sweet spot", "flown", "distance [m]", "F2, fresh [m]", "expected legal distance, fresh [m]", "fouls"],
+            cross,
+            "llrrrr",
+        ),
+        "",
+        *md_table(["sweet spot", "stalls", "max abs AoA in flight [deg]", "stall angle [deg]"], stall),
+        "",
+        *sweet_spot_markdown(cols),
+        "",
+        table_line(summary, "python experiments/hysteresis_front.py", earlier(summary, STEP_RULE_HALVINGS)),
+    ]
+    return "\n".join(lines)
+
+
 def main(argv=None):
     here = Path(__file__).resolve().parent
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
@@ -110,11 +203,15 @@ def main(argv=None):
     )
     p.add_argument("--reuse", action="store_true", help="reuse finished run folders of the same configuration")
     p.add_argument("--quick", action="store_true", help="pop 16, 1 generation, n 2, 2 / 15 fresh (smoke run)")
+    p.add_argument("--tables", action="store_true", help=TABLES_HELP)
     a = p.parse_args(argv)
+    if a.tables:
+        summary = stored(a.out / "summary.json", "hysteresis_front.py")
+        print(f"wrote {write_markdown(a.out / 'summary.md', markdown(summary))}")
+        return summary
     if a.quick:
         a.pop, a.generations, a.mc_samples, a.final_samples, a.fresh_n = FINAL_BATCH, 1, 2, 2, 15
     t_all = time.perf_counter()
-    load0 = list(os.getloadavg())
     a.out.mkdir(parents=True, exist_ok=True)
     specs = {"off": AeroSpec(hysteresis=False), "on": AeroSpec(hysteresis=True)}
     models = {m: s.model() for m, s in specs.items()}
@@ -176,7 +273,6 @@ def main(argv=None):
         "runs": {},
         "fronts": {},
         "devices": N_DEVICES,
-        "load_average_at_start": load0,
         "members_wall_time_s": t_members,
         "sweet_spots_wall_time_s": t_cross,
     }
@@ -227,49 +323,13 @@ def main(argv=None):
                 wr.writerow([name, i, *(f"{v:.6g}" for v in vals)])
 
     _plot(a, runs, members, fronts)
-    cols = {
-        f"sweet spot, hysteresis {m}": {
-            "design": as_dict(runs[m]["front"]["X"][runs[m]["sweet_row"]]),
-            "fresh": cross[(m, m)],
-        }
-        for m in MODELS
-    }
-    md = [
-        f"# Hysteresis front study (seed {a.seed})",
-        "",
-        f"NSGA-II pop {a.pop}, {a.generations} generations, n = {a.mc_samples}; fronts re-estimated on "
-        f"n = {a.final_samples} fresh perturbations; sweet spots flown at n = {a.fresh_n} fresh perturbations.",
-        "",
-        *sweet_spot_markdown(cols),
-        "",
-        "| sweet spot | flown with hysteresis | distance [m] | F2 fresh [m] | expected legal [m] | fouls |",
-        "|---|---|---:|---:|---:|---:|",
-    ]
-    for (m, mm), fr in cross.items():
-        md.append(
-            f"| hysteresis {m} | {mm} | {fr['distance_m']:.2f} | {fr['f2_m']:.3f} ± {fr['f2_se_m']:.3f} | "
-            f"{fr['expected_legal_m']:.2f} ± {fr['expected_legal_se_m']:.2f} | {fr['foul_fraction']:.1%} |"
-        )
-    md += [
-        "",
-        "| front | members | stalling | distance change of the stalling ones (mean, min, max) [m] "
-        "| max change of the others [m] | max abs AoA range [deg] | stall angle range [deg] |",
-        "|---|---:|---:|---|---:|---|---|",
-    ]
-    for name, fs in summary["fronts"].items():
-        c = fs["distance_change_stalling_m"]
-        cs = "–" if c["mean"] is None else f"{c['mean']:+.2f} ({c['min']:+.2f}, {c['max']:+.2f})"
-        other = fs["max_abs_distance_change_not_stalling_m"]
-        md.append(
-            f"| {name} | {fs['members']} | {fs['stalling']} | {cs} | {'–' if other is None else f'{other:.4f}'} | "
-            f"{fs['max_aoa_off_deg_range'][0]:.1f}-{fs['max_aoa_off_deg_range'][1]:.1f} | "
-            f"{fs['stall_deg_range'][0]:.1f}-{fs['stall_deg_range'][1]:.1f} |"
-        )
-    (a.out / "summary.md").write_text("\n".join(md) + "\n")
+    summary["command"] = command(__file__, argv)
+    summary["machine"] = machine()
     summary["wall_time_s"] = time.perf_counter() - t_all
-    summary["load_average_at_end"] = list(os.getloadavg())
     (a.out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
-    print("\n".join(md))
+    md = markdown(summary)
+    write_markdown(a.out / "summary.md", md)
+    print(md)
     print(f"native kernel and hysteresis: {native_why or 'supported'}")
     print(f"wrote {a.out} ({summary['wall_time_s']:.0f} s)")
     return summary

@@ -13,15 +13,21 @@ Monte Carlo: uniform points in the ball, the fraction inside the box. An
 interpolant with stationary points at its nodes draws the front's extremes onto
 them (fraction >> p).
 
-    python experiments/node_clustering.py RUN_DIR [RUN_DIR ...] [--radius 0.02] [--table CSV]
+    python experiments/node_clustering.py RUN_DIR [RUN_DIR ...] [--radius 0.02] [--table CSV] [--out FILE.json]
+    python experiments/node_clustering.py --tables [--out FILE.json]
+
+prints each run's count; with ``--out`` it writes them as JSON and their table beside it (``.md``);
+``--tables`` writes the table again from a stored JSON (default ``experiments/results/node_clustering.json``).
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 from pathlib import Path
 
 import numpy as np
+from common import TABLES_HELP, command, machine, md_table, pct, rel, stored, table_line, write_markdown
 
 from discus_jax.aero import DEFAULT_TABLE, load_table, normalized_sizes
 from discus_jax.optimization.outputs import read_pareto
@@ -60,8 +66,13 @@ def report(run_dir: Path, nodes_mm: np.ndarray, radius: float) -> dict:
     dist, idx = nearest_node(z, nodes)
     near = dist <= radius
     p = random_expectation(nodes, radius)
+    cfg = {}
+    if (run_dir / "run.json").exists():
+        cfg = json.loads((run_dir / "run.json").read_text()).get("config", {})
     out = {
-        "run": str(run_dir),
+        "run": rel(run_dir),
+        "algorithm": cfg.get("algorithm"),
+        "interpolant": (cfg.get("aero") or {}).get("method"),
         "members": int(z.shape[0]),
         "near": int(near.sum()),
         "fraction": float(near.mean()),
@@ -79,17 +90,74 @@ def report(run_dir: Path, nodes_mm: np.ndarray, radius: float) -> dict:
     return out
 
 
+DEFAULT_OUT = Path(__file__).resolve().parent / "results" / "node_clustering.json"
+
+
+def markdown(res: dict) -> str:
+    """The counts of a stored result (``--out``'s JSON) as markdown."""
+    r = res["radius"]
+    rows = [
+        [f"`{x['run']}`", x["algorithm"] or "not recorded", x["interpolant"] or "not recorded", str(x["members"]),
+         f"{x['near']} ({pct(x['fraction'])})", f"{x['random_p']:.1e}", f"{x['median_distance']:.3f}",
+         "; ".join("(" + ", ".join(f"{v:g}" for v in g) + ")" for g in x["nodes_hit"]) or "none"]
+        for x in res["runs"]
+    ]  # fmt: skip
+    lines = [
+        f"Front members within a normalized distance {r:g} of a geometry of the coefficient table "
+        f"(`{res['table']}`; the four sizes D_FCA, R_MR, THK, w normalized to Table 1's GA ranges), against the "
+        "probability that a design drawn uniformly from the GA box lies that close to one:",
+        "",
+        *md_table(
+            [
+                "run",
+                "optimizer",
+                "interpolant",
+                "front members",
+                "within the radius of a node",
+                "uniform random design: probability",
+                "median distance to the nearest node",
+                "nodes hit [mm]",
+            ],
+            rows,
+            "lllrrrrl",
+        ),  # fmt: skip
+        "",
+        table_line(res, "python experiments/node_clustering.py " + " ".join(x["run"] for x in res["runs"])),
+    ]
+    return "\n".join(lines)
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("runs", nargs="+", type=Path, help="run folders holding pareto.csv")
+    ap.add_argument("runs", nargs="*", type=Path, help="run folders holding pareto.csv")
     ap.add_argument("--radius", type=float, default=0.02, help="normalized distance (default 0.02)")
     ap.add_argument("--table", type=Path, default=DEFAULT_TABLE, help="coefficient table (default the shipped one)")
+    ap.add_argument(
+        "--out", type=Path, default=None, help="write the counts as JSON here and their table beside it (.md)"
+    )
+    ap.add_argument("--tables", action="store_true", help=TABLES_HELP + f" (default --out {rel(DEFAULT_OUT)})")
     args = ap.parse_args(argv)
+    if args.tables:
+        out = args.out or DEFAULT_OUT
+        print(f"wrote {write_markdown(out.with_suffix('.md'), markdown(stored(out, 'node_clustering.py')))}")
+        return 0
+    if not args.runs:
+        ap.error("give at least one run folder (or --tables)")
     if not args.radius > 0:
         ap.error(f"--radius = {args.radius}: valid range is (0, inf)")
     nodes_mm = load_table(args.table).geometry
-    for run in args.runs:
-        report(run, nodes_mm, args.radius)
+    reports = [report(run, nodes_mm, args.radius) for run in args.runs]
+    if args.out is not None:
+        res = {
+            "radius": args.radius,
+            "table": rel(args.table),
+            "runs": reports,
+            "command": command(__file__, argv),
+            "machine": machine(),
+        }
+        args.out.parent.mkdir(parents=True, exist_ok=True)
+        args.out.write_text(json.dumps(res, indent=2) + "\n")
+        print(f"wrote {args.out}, {write_markdown(args.out.with_suffix('.md'), markdown(res))}")
     return 0
 
 

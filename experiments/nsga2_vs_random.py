@@ -17,12 +17,13 @@ selection-vs-fresh gap of F2 (mean ratio, mean difference) is reported per front
 
 Reported: hypervolumes (reference ``discus_jax.objectives.HV_REF``: distance 0 m, F2 5 m), the
 fraction of random-front points dominated by the NSGA-II front (and the converse),
-best distances and lowest F2. Writes ``experiments/results/nsga2_vs_random.json``
-and ``nsga2_vs_random.png``.
+best distances and lowest F2. Writes ``experiments/results/nsga2_vs_random.json``, its table
+``nsga2_vs_random.md`` and ``nsga2_vs_random.png``.
 
 Usage::
 
-    .venv/bin/python experiments/nsga2_vs_random.py [--pop 64] [--generations 30] [--mc-samples 16] [--reeval-n 1000] [--quick]
+    python experiments/nsga2_vs_random.py [--pop 64] [--generations 30] [--mc-samples 16] [--reeval-n 1000] [--quick]
+    python experiments/nsga2_vs_random.py --tables   # nsga2_vs_random.md again from the stored JSON
 """
 
 from __future__ import annotations
@@ -41,7 +42,21 @@ N_DEVICES = use_cpu_devices()  # one XLA CPU device per core, before JAX starts
 import jax  # noqa: E402
 import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
-from common import hypervolume  # noqa: E402
+from common import (  # noqa: E402
+    SHEPARD_DEFAULT,
+    STEP_RULE_HALVINGS,
+    TABLES_HELP,
+    command,
+    earlier,
+    hypervolume,
+    machine,
+    md_table,
+    num,
+    pct,
+    stored,
+    table_line,
+    write_markdown,
+)
 
 from discus_jax import pareto  # noqa: E402
 from discus_jax.defaults import FINAL_SAMPLES  # noqa: E402
@@ -79,6 +94,60 @@ def evaluate_in_batches(ev, X, pop, key):
     return np.asarray(F, float), np.asarray(cv, float), aux
 
 
+def markdown(res: dict) -> str:
+    """The figures of ``nsga2_vs_random.json`` as markdown: both fronts on the search's estimates
+    and re-estimated on fresh samples."""
+    st, nsga, rnd, re = res["settings"], res["nsga2"], res["random"], res.get("reevaluated")
+    n = st["mc_samples"]
+    rows = [
+        ["trajectories (designs evaluated × (1 + n))", f"{st['throws_each']:,}", f"{st['throws_each']:,}"],
+        ["front members", str(nsga["front_size"]), str(rnd["front_size"])],
+        [f"hypervolume, search F2 (n = {n})", f"{nsga['hypervolume']:.2f}", f"{rnd['hypervolume']:.2f}"],
+        ["longest throw on the front [m]", f"{nsga['best_distance_m']:.2f}", f"{rnd['best_distance_m']:.2f}"],
+        [f"lowest search F2 on the front (n = {n}) [m]", f"{nsga['min_f2_m']:.3f}", f"{rnd['min_f2_m']:.3f}"],
+        [
+            "the other front's members it dominates (search F2)",
+            pct(res["random_front_dominated_by_nsga2"]),
+            pct(res["nsga2_front_dominated_by_random"]),
+        ],
+    ]
+    if re:
+        rows += [
+            [
+                f"hypervolume, fresh F2 (n = {re['n']:,})",
+                f"{re['nsga2_hypervolume']:.2f}",
+                f"{re['random_hypervolume']:.2f}",
+            ],
+            [
+                "the other front's members it dominates (fresh F2)",
+                pct(re["random_front_dominated_by_nsga2"]),
+                pct(re["nsga2_front_dominated_by_random"]),
+            ],
+            [
+                "fresh F2 / search F2 on the front, mean",
+                num(re["nsga2_gap"]["f2_fresh_over_search_mean"]),
+                num(re["random_gap"]["f2_fresh_over_search_mean"]),
+            ],
+            [
+                "fresh − search F2 on the front, mean [m]",
+                num(re["nsga2_gap"]["f2_fresh_minus_search_mean_m"], "+.3f"),
+                num(re["random_gap"]["f2_fresh_minus_search_mean_m"], "+.3f"),
+            ],
+        ]
+    lines = [
+        f"Both searches spend {st['throws_each']:,} trajectories (NSGA-II: pop {st['pop']}, {st['generations']} "
+        f"generations, n = {n} {st['sampler']} perturbations per design, survivors "
+        f"{'resampled' if st['resample_survivors'] else 'not resampled'}, seed {st['seed']}; random search: designs "
+        f"uniform in Table 1's GA box, the same evaluator). Hypervolume reference (distance, F2) = "
+        f"({st['hv_ref'][0]:g} m, {st['hv_ref'][1]:g} m).",
+        "",
+        *md_table(["", "NSGA-II", "random search"], rows),
+        "",
+        table_line(res, "python experiments/nsga2_vs_random.py", earlier(res, SHEPARD_DEFAULT, STEP_RULE_HALVINGS)),
+    ]
+    return "\n".join(lines)
+
+
 def main(argv=None):
     here = Path(__file__).resolve().parent
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
@@ -92,7 +161,12 @@ def main(argv=None):
     p.add_argument("--no-survivor-resampling", action="store_true", help="NSGA-II without survivors' resampling")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--quick", action="store_true", help="pop 8, 2 generations, n 4, re-evaluation n 16 (smoke run)")
+    p.add_argument("--tables", action="store_true", help=TABLES_HELP)
     a = p.parse_args(argv)
+    if a.tables:
+        res = stored(a.out / "nsga2_vs_random.json", "nsga2_vs_random.py")
+        print(f"wrote {write_markdown(a.out / 'nsga2_vs_random.md', markdown(res))}")
+        return
     if a.quick:
         a.pop, a.generations, a.mc_samples, a.reeval_n = 8, 2, 4, 16
     a.out.mkdir(parents=True, exist_ok=True)
@@ -282,8 +356,11 @@ def main(argv=None):
         "host": platform.node(),
     }
     res["jax"] = jax.__version__
+    res["command"] = command(__file__, argv)
+    res["machine"] = machine()
     res["wall_time_s"] = time.perf_counter() - t_all
     (a.out / "nsga2_vs_random.json").write_text(json.dumps(res, indent=2) + "\n")
+    write_markdown(a.out / "nsga2_vs_random.md", markdown(res))
     print(
         f"HV NSGA-II {res['nsga2']['hypervolume']:.2f} vs random {res['random']['hypervolume']:.2f}; "
         f"wrote {a.out / 'nsga2_vs_random.json'}, {png} ({res['wall_time_s']:.0f} s)"

@@ -20,11 +20,11 @@ the range of the fresh hypervolume over the seeds.
 Usage::
 
     python experiments/paper_seeds.py [--seeds 0 1 2] [--algorithms nsga2 arga] [--runs DIR]
-                                      [--no-stored] [--quick] [--out DIR]
+                                      [--no-stored] [--quick] [--out DIR] [--tables]
 
-writes ``paper_seeds.csv``, ``summary.json`` and ``paper_seeds.png`` (every run's fresh front) into
-``experiments/results/paper_seeds/``. A full run takes about 6 (NSGA-II) to 12 (ARGA) minutes on
-the 2-core VM; ``--quick`` runs pop 16 x 3 generations x n = 4 (fresh n = 16) for two seeds.
+writes ``paper_seeds.csv``, ``summary.json``, its table ``summary.md`` and ``paper_seeds.png`` (every
+run's fresh front) into ``experiments/results/paper_seeds/``; ``--tables`` writes ``summary.md`` again
+from the stored results. ``--quick`` runs pop 16 x 3 generations x n = 4 (fresh n = 16) for two seeds.
 """
 
 from __future__ import annotations
@@ -40,12 +40,29 @@ from discus_jax.sharding import use_cpu_devices
 N_DEVICES = use_cpu_devices()  # one XLA CPU device per core, before JAX starts
 
 import numpy as np  # noqa: E402
-from common import hypervolume  # noqa: E402
+from common import (  # noqa: E402
+    ROOT,
+    STEP_RULE_HALVINGS,
+    TABLES_HELP,
+    command,
+    earlier,
+    hypervolume,
+    machine,
+    md_table,
+    num,
+    pct,
+    pm,
+    rel,
+    stored,
+    table_line,
+    write_markdown,
+)
 
 from discus_jax.objectives import HV_REF  # noqa: E402
 from discus_jax.optimization import PRESETS, OptimizeConfig, run_optimization  # noqa: E402
 from discus_jax.optimization.outputs import read_pareto  # noqa: E402
 from discus_jax.solvers import DEFAULT_SOLVER  # noqa: E402
+from discus_jax.variables import SWEET_SPOT, VARIABLES  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
 STORED = {"nsga2": HERE / "results" / "paper_study", "arga": HERE / "results" / "paper_study_arga"}
@@ -117,6 +134,7 @@ def summarize(algorithm: str, seed: int, folder: Path) -> dict:
     """One run's row (module docstring) from its ``pareto.csv`` and ``sweet_spot.json``."""
     fr = read_pareto(folder)
     sweet = json.loads((folder / "sweet_spot.json").read_text())
+    gap = sweet.get("front_f2_gap") or {}
     d = fr["distance_m"]
     i, j = int(np.argmax(d)), int(np.argmin(d))
     traj, wall = search_cost(folder)
@@ -138,8 +156,113 @@ def summarize(algorithm: str, seed: int, folder: Path) -> dict:
         "search_wall_s": wall,
         "search_traj_per_s": traj / wall,
         "front_tumbling": int(tumbling(fr["X"]).sum()),
-        "folder": str(folder),
+        "sweet_design": sweet["design"],
+        "f2_fresh_over_search_mean": gap.get("f2_fresh_over_search_mean"),
+        "folder": rel(folder),
     }
+
+
+#: The seed's Fig. 8 (section 5): its longest throw and that throw's F2, the robust end, the sweet spot.
+SEED_FIG8 = {"longest_m": 79.0, "longest_f2_m": 1.3, "most_robust_m": 45.3, "sweet_m": 78.8, "sweet_f2_m": (0.72, 0.48)}
+
+
+def folder_of(row: dict) -> Path:
+    """A row's run folder (stored relative to the repository's root, or absolute)."""
+    p = Path(row["folder"])
+    return p if p.is_absolute() else ROOT / p
+
+
+def complete(summary: dict) -> dict:
+    """``summary`` with each run's sweet-spot design and fresh/search F2 gap, which a summary stored
+    before the tables lacks: read from the runs' stored ``sweet_spot.json`` (computes nothing)."""
+    runs = []
+    for r in summary["runs"]:
+        if "sweet_design" not in r:
+            sw = json.loads((folder_of(r) / "sweet_spot.json").read_text())
+            gap = sw.get("front_f2_gap") or {}
+            r = {**r, "sweet_design": sw["design"], "f2_fresh_over_search_mean": gap.get("f2_fresh_over_search_mean")}
+        runs.append(r)
+    return {**summary, "runs": runs}
+
+
+def markdown(summary: dict) -> str:
+    """The figures of ``summary.json`` as markdown (:func:`complete` first for a summary stored before
+    the tables): every run's front beside the seed's Fig. 8, the medians over seeds, the sweet spots'
+    14 variables beside Table 2's."""
+    sc, runs, ref = summary["scale"], summary["runs"], summary["hv_ref"]
+    s = SEED_FIG8
+    paper = all(sc.get(k) == PRESETS["paper"][k] for k in ("pop", "generations", "mc_samples"))
+    settings = " (the seed's settings)" if paper else ""
+    rows = [
+        ["seed paper (ARGA)", "", "not given", "not given", f"{s['longest_m']} ({s['longest_f2_m']}, not given)",
+         f"{s['most_robust_m']} (not given)", f"{s['sweet_m']}", f"{s['sweet_f2_m'][0]} (Table 2) / {s['sweet_f2_m'][1]} (text)",
+         "not given", "not given", "not given"]
+    ]  # fmt: skip
+    for r in runs:
+        rows.append(
+            [LABEL[r["algorithm"]], str(r["seed"]), str(r["members"]), f"{r['hv_fresh']:.2f} ({r['hv_search']:.2f})",
+             f"{r['longest_m']:.2f} ({r['longest_f2_m']:.2f}, {pct(r['longest_fouls'])})",
+             f"{r['most_robust_m']:.2f} ({r['most_robust_f2_m']:.3f})", f"{r['sweet_m']:.2f}",
+             pm(r["sweet_f2_m"], r["sweet_f2_se_m"], ".3f"), pct(r["sweet_fouls"]),
+             num(r.get("f2_fresh_over_search_mean")), str(int(r["front_tumbling"]))]
+        )  # fmt: skip
+    per = [
+        f"{LABEL[a]}: median {v['hv_fresh_median']:.2f}, range {v['hv_fresh_range'][0]:.2f}-{v['hv_fresh_range'][1]:.2f} "
+        f"({v['seeds']} seeds)"
+        for a, v in summary["per_algorithm"].items()
+    ]
+    lines = [
+        f"Population {sc['pop']}, {sc['generations']} generations, n = {sc['mc_samples']} perturbations per design"
+        f"{settings}, survivors resampled; every front re-estimated on n = {sc['final_samples']:,} fresh "
+        f"perturbations per member (keys independent of the search's). Hypervolume of (−distance, F2), reference "
+        f"({ref[0]:g} m, {ref[1]:g} m), on the fresh F2 (on the search's F2 in brackets); the sweet spot is the "
+        "library's knee rule on the fresh front; tumbling members: the step rule's tumble ratio above 2.",
+        "",
+        *md_table(
+            [
+                "optimizer",
+                "seed",
+                "front members",
+                "hypervolume, fresh (search)",
+                "longest throw [m] (fresh F2 [m], fouls)",
+                "most robust end [m] (fresh F2 [m])",
+                "sweet spot [m]",
+                "sweet spot's F2, fresh [m]",
+                "sweet spot's fouls",
+                "fresh / search F2 on the front, mean",
+                "tumbling members",
+            ],
+            rows,
+            "llrrrrrrrrr",
+        ),  # fmt: skip
+        "",
+        "Fresh hypervolume over the seeds: " + "; ".join(per) + ".",
+    ]
+    if runs and all("sweet_design" in r for r in runs):
+        labels = [f"{LABEL[r['algorithm']]} {r['seed']}" for r in runs]
+        var_rows = []
+        for v in VARIABLES:
+            fmt = ".5f" if v.name == "i_t" else (".3f" if v.name in ("mass", "p", "q", "r") else ".2f")
+            var_rows.append(
+                [f"{v.name} [{v.unit}]", format(float(SWEET_SPOT[VARIABLES.index(v)]), fmt),
+                 *(format(r["sweet_design"][v.name], fmt) for r in runs)]
+            )  # fmt: skip
+        lines += [
+            "",
+            "The sweet spots' 14 variables beside the seed's (Table 2):",
+            "",
+            *md_table(["variable", "Table 2 (seed)", *labels], var_rows),
+        ]
+    stored_seed0 = any(r["seed"] == 0 and Path(r["folder"]).name.startswith("paper_study") for r in runs)
+    what = " (seed 0 read from `experiments/results/paper_study` and `paper_study_arga`)" if stored_seed0 else ""
+    lines += [
+        "",
+        f"Each run: `discus-jax optimize {'--preset paper' if paper else '(the settings above)'} --algorithm ALG "
+        f"--seed S`{what}.",
+        "",
+        table_line(summary, "python experiments/paper_seeds.py", earlier(summary, STEP_RULE_HALVINGS)),
+    ]
+    return "\n".join(lines)
 
 
 def main(argv=None):
@@ -150,7 +273,12 @@ def main(argv=None):
     p.add_argument("--no-stored", action="store_true", help="run seed 0 too instead of reading results/paper_study*")
     p.add_argument("--quick", action="store_true", help="pop 16 x 3 generations x n 4, fresh n 16, seeds 0 1")
     p.add_argument("--out", type=Path, default=HERE / "results" / "paper_seeds")
+    p.add_argument("--tables", action="store_true", help=TABLES_HELP)
     a = p.parse_args(argv)
+    if a.tables:
+        summary = complete(stored(a.out / "summary.json", "paper_seeds.py"))
+        print(f"wrote {write_markdown(a.out / 'summary.md', markdown(summary))}")
+        return summary
     if a.quick:
         a.seeds, a.no_stored = [0, 1], True
     if len(set(a.seeds)) != len(a.seeds) or min(a.seeds) < 0:
@@ -159,9 +287,9 @@ def main(argv=None):
     rows = []
     for alg in a.algorithms:
         for s in a.seeds:
-            stored = s == 0 and not a.no_stored
-            folder = STORED[alg] if stored else runs / f"{alg}_s{s}"
-            if not stored:
+            reuse = s == 0 and not a.no_stored
+            folder = STORED[alg] if reuse else runs / f"{alg}_s{s}"
+            if not reuse:
                 ensure_run(config(alg, s, a.quick), folder)
             rows.append(summarize(alg, s, folder))
             r = rows[-1]
@@ -191,8 +319,17 @@ def main(argv=None):
         for r in rows:
             w.writerow([r[c] if isinstance(r[c], str) else f"{float(r[c]):.6g}" for c in COLUMNS])
     scale = QUICK if a.quick else dict(PRESETS["paper"], final_samples=OptimizeConfig().final_samples)
-    summary = {"scale": scale, "hv_ref": list(HV_REF), "devices": N_DEVICES, "per_algorithm": per_alg, "runs": rows}
+    summary = {
+        "scale": scale,
+        "hv_ref": list(HV_REF),
+        "devices": N_DEVICES,
+        "per_algorithm": per_alg,
+        "runs": rows,
+        "command": command(__file__, argv),
+        "machine": machine(),
+    }
     (a.out / "summary.json").write_text(json.dumps(summary, indent=2, default=float) + "\n")
+    write_markdown(a.out / "summary.md", markdown(summary))
     _plot(a.out / "paper_seeds.png", rows, scale)
     return summary
 
@@ -206,7 +343,7 @@ def _plot(path: Path, rows, scale):
     fig, ax = plt.subplots(figsize=(7, 4.8))
     styles = ("-", "--", ":", "-.")
     for r in rows:
-        fr = read_pareto(Path(r["folder"]))
+        fr = read_pareto(folder_of(r))
         o = np.argsort(fr["distance_m"])
         ax.plot(
             fr["distance_m"][o],

@@ -23,8 +23,9 @@ Usage::
     python experiments/polish_vs_generations.py [--run DIR] [--steps 10] [--mc-samples 16]
         [--fresh 1000] [--out experiments/results/polish_vs_generations] [--quick]
 
-writes ``summary.json`` and ``polish_vs_generations.png`` into ``--out``. ``--quick`` makes its
-own tiny run first (pop 8, 3 generations) and polishes it for 1 step (a smoke test).
+writes ``summary.json``, its table ``summary.md`` and ``polish_vs_generations.png`` into ``--out``;
+``--tables`` writes ``summary.md`` again from the stored ``summary.json``. ``--quick`` makes its own
+tiny run first (pop 8, 3 generations) and polishes it for 1 step (a smoke test).
 """
 
 from __future__ import annotations
@@ -33,7 +34,6 @@ import argparse
 import dataclasses
 import json
 import math
-import os
 import platform
 import shutil
 import tempfile
@@ -46,6 +46,20 @@ use_cpu_devices()  # one XLA CPU device per core, before JAX starts
 
 import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
+from common import (  # noqa: E402  # noqa: E402
+    STEP_RULE_HALVINGS,
+    TABLES_HELP,
+    command,
+    earlier,
+    machine,
+    md_table,
+    num,
+    pm,
+    rel,
+    stored,
+    table_line,
+    write_markdown,
+)
 
 from discus_jax import refinement as R  # noqa: E402
 from discus_jax.batch import make_batch_simulator  # noqa: E402
@@ -84,6 +98,45 @@ def quick_run(work: Path) -> Path:
     return out
 
 
+def markdown(summary: dict) -> str:
+    """The figures of ``summary.json`` as markdown: each front's fresh hypervolume and its paired gain."""
+    pol = summary["polish"]
+    rows = [
+        [r["front"], str(r["members"]), f"{r['trajectories']:,}", pm(r["fresh_hypervolume"]["value"], r["fresh_hypervolume"]["se"]),
+         "" if r["front"] == "start" else pm(r["gain_vs_start"]["value"], r["gain_vs_start"]["se"], "+.2f"),
+         num(r["best_distance_m"]), num(r["min_fresh_f2_m"], ".3f")]
+        for r in summary["rows"]
+    ]  # fmt: skip
+    u = summary["union_hypervolume"]
+    run = summary["run"]
+    run = "a tiny run of its own (`--quick`)" if run.startswith("(") else f"`{rel(run)}`"
+    lines = [
+        f"The front of {run}: polished for {pol['steps']} Adam steps (augmented Chebyshev weight per member, SAA "
+        f"n = {pol['mc_samples']}, fixed {1000 * pol['dt_s']:g} ms step), or its run resumed for more generations; "
+        f"every front flown on the same {summary['fresh_samples']:,} fresh perturbed throws per member. Hypervolume "
+        f"reference (distance, F2) = ({summary['hv_reference'][0]:g} m, {summary['hv_reference'][1]:g} m), ± one "
+        "bootstrap standard error over the throws, gains paired against the start.",
+        "",
+        *md_table(
+            [
+                "front",
+                "members",
+                "trajectories spent",
+                "fresh hypervolume",
+                "gain vs the start",
+                "longest throw [m]",
+                "lowest fresh F2 [m]",
+            ],
+            rows,
+        ),  # fmt: skip
+        "",
+        f"Union of the four fronts: {pm(u['value'], u['se'])}.",
+        "",
+        table_line(summary, "python experiments/polish_vs_generations.py", earlier(summary, STEP_RULE_HALVINGS)),
+    ]
+    return "\n".join(lines)
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--run", type=Path, default=HERE / "results" / "paper_study", help="finished run folder")
@@ -93,7 +146,12 @@ def main(argv=None):
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--out", type=Path, default=HERE / "results" / "polish_vs_generations")
     ap.add_argument("--quick", action="store_true", help="a tiny run of its own, 1 polish step (smoke test)")
+    ap.add_argument("--tables", action="store_true", help=TABLES_HELP)
     a = ap.parse_args(argv)
+    if a.tables:
+        summary = stored(a.out / "summary.json", "polish_vs_generations.py")
+        print(f"wrote {write_markdown(a.out / 'summary.md', markdown(summary))}")
+        return summary
     t_start = time.perf_counter()
     with tempfile.TemporaryDirectory() as tmp:
         work = Path(tmp)
@@ -141,7 +199,7 @@ def main(argv=None):
             }
         )
     summary = {
-        "run": str(run) if not a.quick else "(quick: a tiny run of its own)",
+        "run": rel(run) if not a.quick else "(quick: a tiny run of its own)",
         "polish": {"steps": steps, "mc_samples": n_saa, "seed": a.seed, "dt_s": cfg.dt},
         "fresh_samples": n_fresh,
         "hv_reference": list(HV_REF),
@@ -149,10 +207,12 @@ def main(argv=None):
         "union_hypervolume": fe.union._asdict(),
         "fresh_evaluation_s": fresh_s,
         "wall_s": time.perf_counter() - t_start,
-        "machine": {"host": platform.node(), "cpus": os.cpu_count(), "load_end": list(os.getloadavg())},
+        "command": command(__file__, argv),
+        "machine": machine() | {"host": platform.node()},
     }
     a.out.mkdir(parents=True, exist_ok=True)
     (a.out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    write_markdown(a.out / "summary.md", markdown(summary))
     _plot(fronts, fe, a.out / "polish_vs_generations.png")
     print(f"fresh hypervolumes on the same {n_fresh} perturbed throws per member (reference {tuple(HV_REF)}):")
     for r in rows:

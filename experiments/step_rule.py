@@ -1,6 +1,7 @@
 """Validate the per-throw step rule (the default ``StepRule``) and compare the AoA interpolants.
 
     python experiments/step_rule.py [--seeds 20140101,777,4242] [--n 400] [--out experiments/results/step_rule.json]
+    python experiments/step_rule.py --tables   # step_rule.md again from the stored JSON
 
 For each seed, ``n`` releases uniform in the GA box. For each coefficient model
 (``--methods``, names of :data:`discus_jax.aero.INTERPOLANTS`; default the package's interpolant,
@@ -26,7 +27,8 @@ shipped table and the variant tables of :mod:`discus_jax.aero_data.variants` (20
 :func:`~discus_jax.aero_data.variants.releases` of seed 11, the tables ``tests/test_step_rule_tables.py``
 checks), against their references (:func:`~discus_jax.aero_data.variants.reference_distances`,
 cached in ``--cache``), the worst error of all releases and of the slowly spinning eighth with 0 to
-3 halvings, and the steps that costs. ``--tumbling-only`` runs these last two parts alone.
+3 halvings, and the steps that costs. ``--tumbling-only`` runs these last two parts alone. The
+table of the figures (:func:`markdown`) is written beside the JSON (``step_rule.md``).
 """
 
 from __future__ import annotations
@@ -43,6 +45,7 @@ use_cpu_devices(2)
 import jax  # noqa: E402
 import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
+from common import TABLES_HELP, command, machine, md_table, stored, table_line, write_markdown  # noqa: E402
 
 from discus_jax import aero, reference, step_rule, throw, variables  # noqa: E402
 from discus_jax.aero_data import variants  # noqa: E402
@@ -54,6 +57,133 @@ DEFAULT_METHOD = aero.interpolant_name(aero.DEFAULT_INTERPOLANT)
 #: The tables' releases (``tests/test_step_rule_tables.py``'s): count and seed of ``variants.releases``.
 TABLE_RELEASES, TABLE_SEED = 200, 11
 CACHE = Path(__file__).resolve().parent / "results" / "step_rule_tables_reference.npz"
+
+
+#: Interpolant names as the tables show them (``smooth`` is the Shepard blend's older name).
+SHOWN = {"smooth": "shepard"}
+
+
+def markdown(res: dict) -> str:
+    """The figures of ``step_rule.json`` as markdown: the rule against fixed steps per interpolant and
+    seed, the looser rules, the tumbling throws and the tumble halvings on every test table."""
+    lines: list[str] = []
+    results = res.get("results") or {}
+    methods = sorted({m for per in results.values() for m in per}, key=lambda m: (m != DEFAULT_METHOD, m))
+    if results:
+        rows, loose = [], []
+        for seed, per in results.items():
+            for m in methods:
+                r = per.get(m)
+                if not r:
+                    continue
+                auto = r["auto"]
+                steps = ", ".join(
+                    f"{k} {v}" for k, v in sorted(auto["steps"].items(), key=lambda kv: float(kv[0][:-3]))
+                )
+                rows.append(
+                    [seed, f"`{SHOWN.get(m, m)}`", f"{auto['worst_cm']:.3f}", f"{auto['median_cm']:.4f}",
+                     *(f"{r[k]['worst_cm']:.3f}" for k in ("2.5 ms", "5 ms", "10 ms")), steps]
+                )  # fmt: skip
+                loose += [[seed, f"`{SHOWN.get(m, m)}`", k.removeprefix("rule "), f"{v['worst_cm']:.3f}", f"{v['median_cm']:.4f}"]
+                          for k, v in r.items() if k.startswith("rule ")]  # fmt: skip
+        lines += [
+            f"Distance error against each interpolant's own diffrax float64 reference, {res['n']} releases uniform in "
+            "the GA box per seed, float32 RK4 (inertial formulation):",
+            "",
+            *md_table(
+                [
+                    "seed",
+                    "interpolant",
+                    "step rule: worst [cm]",
+                    "step rule: median [cm]",
+                    "fixed 2.5 ms: worst [cm]",
+                    "fixed 5 ms: worst [cm]",
+                    "fixed 10 ms: worst [cm]",
+                    "releases per step of the rule",
+                ],
+                rows,
+                "llrrrrrl",
+            ),  # fmt: skip
+        ]
+        if loose:
+            lines += [
+                "",
+                "Looser rules (the calibration's margins):",
+                "",
+                *md_table(["seed", "interpolant", "rule", "worst [cm]", "median [cm]"], loose, "lllrr"),
+            ]
+    t = res.get("tumbling")
+    if t:
+        rows = []
+        for step, per in t["steps"].items():
+            cells = []
+            for dt in ("float32", "float64"):
+                r = per[dt]
+                cells += [f"{r['worst_cm']:.3f}", f"{r['p99_cm']:.3f}", f"{r['median_cm']:.4f}", str(r["over_1cm"])]
+            rows.append([step, *cells])
+        w = t["worst_at_rule"]
+        cond = ", ".join(f"{v:.2f} cm under {k}" for k, v in w["max_change_cm_under_relative_perturbation"].items())
+        lines += [
+            "",
+            f"Tumbling throws (tumble ratio τ > 2): {t['releases']} of {len(t['seeds']) * t['n_per_seed']:,} GA-box "
+            f"releases (seeds {', '.join(map(str, t['seeds']))}), against the diffrax reference at rtol = atol = "
+            f"{t['reference_tol']:g}:",
+            "",
+            *md_table(
+                [
+                    "fixed step",
+                    "float32: worst [cm]",
+                    "99th percentile [cm]",
+                    "median [cm]",
+                    "over 1 cm",
+                    "float64: worst [cm]",
+                    "99th percentile [cm]",
+                    "median [cm]",
+                    "over 1 cm",
+                ],
+                rows,
+            ),  # fmt: skip
+            "",
+            f"The worst at the rule's step (seed, release {tuple(w['release'])}, R = {w['r_revpers']:.4f} rev/s) is "
+            f"ill-conditioned: five random relative changes of its release move its reference distance by up to {cond}.",
+        ]
+    h = res.get("tumble_halvings")
+    if h:
+        caps = sorted(next(iter(h.values())), key=int)
+
+        def cells(row, key, fmt):
+            return " / ".join(format(row[c][key], fmt) for c in caps)
+
+        rows = [
+            [
+                name,
+                cells(r, "worst_cm", ".3f"),
+                cells(r, "slow_spin_worst_cm", ".3f"),
+                cells(r, "mean_steps_per_s", ".0f"),
+            ]
+            for name, r in h.items()
+        ]
+        lines += [
+            "",
+            f"Tumble halvings of the step rule, {TABLE_RELEASES} releases per table (`variants.releases` of seed "
+            f"{TABLE_SEED}; the slowly spinning eighth separately), error against each table's reference, "
+            f"with {' / '.join(caps)} halvings:",
+            "",
+            *md_table(
+                ["table", "worst [cm]", "slowly spinning eighth: worst [cm]", "mean steps per second of flight"], rows
+            ),
+        ]
+    cmd = res.get("command") or "python experiments/step_rule.py"
+    if res.get("tumbling_command"):
+        cmd += f"` then `{res['tumbling_command']}"
+    note = None
+    if "smooth" in methods:
+        note = (
+            "made with an earlier version of the script, whose default interpolant was the Shepard blend across "
+            "geometries (then named `smooth`; the default is now `rbf`)"
+        )
+    lines += ["", table_line({**res, "command": cmd}, cmd, note)]
+    return "\n".join(lines)
 
 
 def main(argv=None) -> int:
@@ -74,7 +204,12 @@ def main(argv=None) -> int:
     ap.add_argument("--tumbling-seeds", default="11,12")
     ap.add_argument("--tumbling-only", action="store_true", help="run only the tumbling-throw part")
     ap.add_argument("--cache", type=Path, default=CACHE, help="reference distances of the tables (computed if missing)")
+    ap.add_argument("--tables", action="store_true", help=TABLES_HELP.replace("in --out", "of --out"))
     a = ap.parse_args(argv)
+    md = a.out.with_suffix(".md")
+    if a.tables:
+        print(f"wrote {write_markdown(md, markdown(stored(a.out, 'step_rule.py')))}")
+        return 0
     jax.config.update("jax_enable_x64", True)
     res = {"n": a.n, "results": {}}
     if a.tumbling_only and a.out.exists():
@@ -120,9 +255,16 @@ def main(argv=None) -> int:
     if tumbling_seeds:
         res["tumbling"] = tumbling(tumbling_seeds)
     res["tumble_halvings"] = tumble_halvings(a.cache)
+    if a.tumbling_only:
+        res["tumbling_command"] = command(__file__, argv)
+    else:
+        res["command"] = command(__file__, argv)
+        res.pop("tumbling_command", None)
+    res["machine"] = machine()
     a.out.parent.mkdir(parents=True, exist_ok=True)
     a.out.write_text(json.dumps(res, indent=2) + "\n")
-    print(f"wrote {a.out}")
+    write_markdown(md, markdown(res))
+    print(f"wrote {a.out}, {md}")
     return 0
 
 

@@ -25,10 +25,11 @@ Any other design can be flown the same way with ``--design FILE`` (a JSON object
 
 Usage::
 
-    python experiments/table2.py [--n 4000] [--design FILE] [--quick] [--out DIR]
+    python experiments/table2.py [--n 4000] [--design FILE] [--quick] [--out DIR] [--tables]
 
-writes ``table2.json`` and ``table2.png`` (histogram of the perturbed distances) into
-``experiments/results/table2/``.
+writes ``table2.json``, its table ``summary.md`` and ``table2.png`` (histogram of the perturbed
+distances) into ``experiments/results/table2/``; ``--tables`` writes ``summary.md`` again from the
+stored ``table2.json``.
 """
 
 from __future__ import annotations
@@ -44,7 +45,19 @@ N_DEVICES = use_cpu_devices()  # one XLA CPU device per core, before JAX starts
 
 import jax  # noqa: E402
 import numpy as np  # noqa: E402
-from common import figures, statistics  # noqa: E402
+from common import (  # noqa: E402
+    TABLES_HELP,
+    command,
+    figures,
+    machine,
+    md_table,
+    pct,
+    pm,
+    statistics,
+    stored,
+    table_line,
+    write_markdown,
+)
 
 from discus_jax.batch import make_batch_simulator  # noqa: E402
 from discus_jax.robustness import fly  # noqa: E402
@@ -75,6 +88,53 @@ def fly_with_perturbations(x0, n: int, keys):
     return nominal, runs
 
 
+def markdown(summary: dict) -> str:
+    """The figures of ``table2.json`` as markdown: the nominal throw, then the fresh estimates per key
+    (the seed's values beside ours when the design is Table 2's)."""
+    o, seed = summary["ours"], summary["seed"]
+    fr = o["fresh"]
+    t2 = str(summary.get("design_source", "")).startswith("Table 2")
+    s = (lambda v: [v]) if t2 else (lambda v: [])
+    nominal = [
+        ["distance (eq 17) [m]", *s(f"{seed['distance_m']:.2f}"), f"{o['distance_m']:.2f}"],
+        ["landing point X, Y [m]", *s("not given"), f"{o['landing_x_m']:.2f}, {o['landing_y_m']:.2f}"],
+        [
+            "sector (eq 19), margin g1 [m]",
+            *s("inside"),
+            f"{'inside' if o['in_sector'] else 'outside'}, {o['g1_m']:.2f}",
+        ],
+        ["flight time [s]", *s("not given"), f"{o['flight_time_s']:.3f}"],
+    ]
+    ng = "not given"
+    fresh = [
+        ["perturbations n", *s(str(seed["n"])), *(f"{f['n']:,}" for f in fr)],
+        [
+            "F2 (eq 18) [m]",
+            *s(f"{seed['f2_table2_m']} (Table 2) / {seed['f2_text_m']} (text)"),
+            *(pm(f["f2_m"], f["f2_se_m"], ".3f") for f in fr),
+        ],
+        ["mean perturbed distance [m]", *s(ng), *(pm(f["mean_distance_m"], f["mean_distance_se_m"]) for f in fr)],
+        ["fouls", *s(ng), *(pct(f["foul_fraction"], f.get("foul_fraction_se")) for f in fr)],
+        ["expected legal distance [m]", *s(ng), *(pm(f["expected_legal_m"], f["expected_legal_se_m"]) for f in fr)],
+    ]
+    conditions = str(summary["conditions"]).removeprefix("seed's: ")
+    lines = [
+        f"Design: {summary['design_source']}, flown at the seed's conditions: {conditions}.",
+        "",
+        *md_table(["nominal throw", *s("seed"), "ours"], nominal),
+        "",
+        *md_table(["fresh perturbations", *s("seed"), *(f"ours, key {f['seed']}" for f in fr)], fresh),
+        "",
+        "Perturbations uniform in ± Table 1's MC half-widths, all 14 variables; a throw that does not land "
+        "counts as 0 m in F2, a foul (outside the sector or not landed) as 0 m in the expected legal distance; "
+        f"± one standard error (delta method). The two keys' F2 differ by {o['f2_keys_difference_m']:+.3f} ± "
+        f"{o['f2_keys_difference_se_m']:.3f} m.",
+        "",
+        table_line(summary, "python experiments/table2.py"),
+    ]
+    return "\n".join(lines)
+
+
 def main(argv=None):
     here = Path(__file__).resolve().parent
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
@@ -83,7 +143,12 @@ def main(argv=None):
     p.add_argument("--seeds", type=int, nargs=2, default=[1515, 2626], help="the two independent PRNG seeds")
     p.add_argument("--design", type=Path, default=None, help="JSON file with a 'design' object (default: Table 2)")
     p.add_argument("--quick", action="store_true", help="n = 200 (smoke run)")
+    p.add_argument("--tables", action="store_true", help=TABLES_HELP)
     a = p.parse_args(argv)
+    if a.tables:
+        summary = stored(a.out / "table2.json", "table2.py")
+        print(f"wrote {write_markdown(a.out / 'summary.md', markdown(summary))}")
+        return summary
     if a.quick:
         a.n = 200
     if a.n < 2:
@@ -121,10 +186,13 @@ def main(argv=None):
         "seed_inconsistency": "F2 of the sweet spot is 0.72 m in Table 2 but 0.48 m in the text (section 5, "
         "conclusions); the seed does not say which is right",
         "devices": N_DEVICES,
+        "command": command(__file__, argv),
+        "machine": machine(),
         "wall_time_s": time.perf_counter() - t0,
     }
     a.out.mkdir(parents=True, exist_ok=True)
     (a.out / "table2.json").write_text(json.dumps(summary, indent=2) + "\n")
+    write_markdown(a.out / "summary.md", markdown(summary))
     _plot(a.out / "table2.png", runs, stats, float(nom["distance"]), a.seeds)
 
     o = summary["ours"]

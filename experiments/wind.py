@@ -23,9 +23,10 @@ This is a grid search over two variables, not the full re-optimization of the is
 
 Usage::
 
-    python experiments/wind.py [--n 1000] [--quick] [--out DIR]
+    python experiments/wind.py [--n 1000] [--quick] [--out DIR] [--tables]
 
-writes ``wind.png``, ``wind.csv`` and ``summary.json`` into ``experiments/results/wind/``.
+writes ``wind.png``, ``wind.csv``, ``summary.json`` and its table ``summary.md`` into
+``experiments/results/wind/``; ``--tables`` writes ``summary.md`` again from the stored ``summary.json``.
 """
 
 from __future__ import annotations
@@ -43,7 +44,20 @@ N_DEVICES = use_cpu_devices()  # one XLA CPU device per core, before JAX starts
 import jax  # noqa: E402
 import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
-from common import figures  # noqa: E402
+from common import (  # noqa: E402
+    SHEPARD_DEFAULT,
+    TABLES_HELP,
+    command,
+    earlier,
+    figures,
+    machine,
+    md_table,
+    num,
+    pct,
+    stored,
+    table_line,
+    write_markdown,
+)
 
 from discus_jax.batch import XLA, BatchSimulator  # noqa: E402
 from discus_jax.defaults import BATCH_DTYPE  # noqa: E402
@@ -114,6 +128,60 @@ def retuned(fly, X, wind):
     return float(score[k]), float(X[k, index("gamma")]), float(X[k, index("pitch")])
 
 
+def markdown(summary: dict) -> str:
+    """The figures of ``summary.json`` as markdown: one row per wind speed, head/tail and cross wind
+    side by side, the re-tuned release beside the head/tail wind's."""
+    by = {(r["kind"], r["speed_m_s"]): r for r in summary["rows"]}
+    speeds = sorted({r["speed_m_s"] for r in summary["rows"]}, reverse=True)
+    rows = []
+    for u in speeds:
+        h, c = by.get(("head", u)), by.get(("cross", u))
+        cells = [f"{u:+g}" if u else "0 (calm)"]
+        for r in (h, c):
+            if r is None:
+                cells += ["–"] * 4
+                continue
+            d = num(r["distance_m"]) + ("" if r["in_sector"] else " (foul)")
+            cells += [d, num(r["f2_m"]), num(r["expected_legal_m"]), pct(r["foul_fraction"])]
+        if h is not None and "retuned_distance_m" in h:
+            cells.append(
+                f"{h['retuned_distance_m']:.2f} ({h['retuned_gamma_deg']:.1f}°, {h['retuned_pitch_deg']:.1f}°)"
+            )
+        else:
+            cells.append("–")
+        rows.append(cells)
+    g, b, br = summary["retune_grid"], summary["best_head_wind"], summary["best_head_wind_retuned"]
+    lines = [
+        f"Table 2's design in constant winds, n = {summary['n']:,} perturbations (the same set at every wind); head "
+        "wind u > 0 blows against the throw (wind = (−u, 0, 0) m/s), u < 0 is a tail wind; cross wind v: wind = "
+        f"(0, v, 0) m/s, v > 0 towards the thrower's right. Re-tuned: the longest in-sector throw over gamma × pitch "
+        f"± {g['span_deg']:g}° around Table 2's in {g['step_deg']:g}° steps ({g['designs']} designs), the other 12 "
+        "variables at Table 2's.",
+        "",
+        *md_table(
+            [
+                "u (head/tail) or v (cross) [m/s]",
+                "head/tail: distance [m]",
+                "F2 [m]",
+                "expected legal distance [m]",
+                "fouls",
+                "cross: distance [m]",
+                "F2 [m]",
+                "expected legal distance [m]",
+                "fouls",
+                "head/tail, re-tuned: distance [m] (gamma, pitch)",
+            ],
+            rows,
+        ),  # fmt: skip
+        "",
+        f"Longest throw with Table 2's release: {b['distance_m']:.2f} m at u = {b['speed_m_s']:+g} m/s; re-tuned: "
+        f"{br['retuned_distance_m']:.2f} m at u = {br['speed_m_s']:+g} m/s.",
+        "",
+        table_line(summary, "python experiments/wind.py", earlier(summary, SHEPARD_DEFAULT)),
+    ]
+    return "\n".join(lines)
+
+
 def main(argv=None):
     here = Path(__file__).resolve().parent
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
@@ -125,7 +193,12 @@ def main(argv=None):
     p.add_argument("--retune-step", type=float, default=1.0, help="gamma/pitch re-tuning grid step [deg]")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--quick", action="store_true", help="n 30, wind step 5 m/s, re-tuning step 4 deg (smoke run)")
+    p.add_argument("--tables", action="store_true", help=TABLES_HELP)
     a = p.parse_args(argv)
+    if a.tables:
+        summary = stored(a.out / "summary.json", "wind.py")
+        print(f"wrote {write_markdown(a.out / 'summary.md', markdown(summary))}")
+        return summary
     if a.quick:
         a.n, a.step, a.retune_step = 30, 5.0, 4.0
     if a.n < 2 or not a.step > 0 or not a.max_wind > 0:
@@ -171,9 +244,12 @@ def main(argv=None):
         "retune_grid": {"span_deg": a.retune_span, "step_deg": a.retune_step, "designs": int(len(Xr))},
         "literature": "moderate head wind lengthens a discus throw, a strong one shortens it (qualitative)",
         "devices": N_DEVICES,
+        "command": command(__file__, argv),
+        "machine": machine(),
         "wall_time_s": time.perf_counter() - t0,
     }
     (a.out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    write_markdown(a.out / "summary.md", markdown(summary))
     _plot(a.out / "wind.png", rows, a.n)
 
     print(f"Wind study of Table 2's design (n = {a.n} perturbations per wind; seed: no wind)")

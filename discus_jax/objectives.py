@@ -25,7 +25,7 @@ from typing import ClassVar
 
 import jax.numpy as jnp
 import numpy as np
-from jaxtyping import Array, Bool, Float
+from jaxtyping import Array, ArrayLike, Bool, Float
 
 from . import pareto
 
@@ -173,7 +173,7 @@ SweetSpotRule = Knee | LegalKnee | ExpectedLegalKnee
 SWEET_SPOT_RULES: dict[str, type] = {r.name: r for r in (LegalKnee, Knee, ExpectedLegalKnee)}
 
 
-def sweet_spot_index(F: Float[Array, "pop 2"], cv: Float[Array, " pop"]) -> int:
+def sweet_spot_index(F: Float[ArrayLike, "pop 2"], cv: Float[ArrayLike, " pop"]) -> int:
     """The sweet spot: on the feasible non-dominated front of ``F``, after normalizing each
     objective to [0, 1] over the front, the point nearest the ideal point (0, 0)
     (:func:`discus_jax.pareto.knee_point`)."""

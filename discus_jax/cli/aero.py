@@ -11,7 +11,7 @@ import numpy as np
 from .. import variables as V
 from ..variables import InputError
 from . import flags as F
-from .outputs import Outputs
+from .outputs import Outputs, input_files
 
 __all__ = ["register", "run"]
 
@@ -48,7 +48,7 @@ def run(args) -> int:
         if not (math.isfinite(a) and -90 <= a <= 90):
             raise InputError(f"--aoa = {a:g} deg: valid range is [-90, 90] deg")
     model = F.aero_from_args(args)
-    with Outputs(F.input_files(args)) as outputs:
+    with Outputs(input_files(args)) as outputs:
         plot = outputs.file("--plot", args.plot, figure=True)
 
         import jax

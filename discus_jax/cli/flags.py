@@ -12,7 +12,6 @@ conditions    ``--speed`` .. ``--il``  :class:`~discus_jax.variables.Conditions`
 aero          ``--aero-table`` ...     :class:`~discus_jax.aero.AeroModel`
 integrator    ``--formulation`` ...    the integrator keywords of ``simulate``
 backend       ``--backend``            :class:`~discus_jax.batch.Backend` object
-distributed   ``--coordinator`` ...    ``jax.distributed.initialize``
 outputs       ``--json/--plot/--out``  :class:`~discus_jax.cli.outputs.Outputs`
 ============  =======================  ==============================================
 
@@ -58,9 +57,7 @@ __all__ = [
     "add_backend_flag",
     "backend_from_args",
     "precision",
-    "add_distributed_flags",
     "add_output_flags",
-    "input_files",
     "design_from_args",
     "conditions_from_args",
     "aero_from_args",
@@ -68,7 +65,6 @@ __all__ = [
     "Integrator",
     "batch_simulator",
     "describe_integrator",
-    "start_distributed",
     "library_error",
 ]
 
@@ -408,52 +404,7 @@ def describe_integrator(integ: Integrator) -> str:
     return f"{integ.formulation} RK4 dt {'auto' if dt == 'auto' else f'{float(dt) * 1e3:g} ms'}"
 
 
-# ----------------------------------------------------------------------------- distributed
-
-
-def add_distributed_flags(p: argparse.ArgumentParser):
-    g = p.add_argument_group("multi-host (jax.distributed); run the same command in every process")
-    g.add_argument(
-        "--coordinator",
-        default=None,
-        metavar="HOST:PORT",
-        help="address of process 0's coordinator; with --num-processes and --process-id",
-    )
-    g.add_argument("--num-processes", type=whole, default=None, metavar="N")
-    g.add_argument("--process-id", type=whole, default=None, metavar="I", help="0 .. N-1; process 0 writes the outputs")
-
-
-def start_distributed(args) -> None:
-    """``jax.distributed.initialize`` from the multi-host flags (before the backend starts)."""
-    multi = (args.coordinator, args.num_processes, args.process_id)
-    if all(v is None for v in multi):
-        return
-    if any(v is None for v in multi):
-        raise InputError("--coordinator, --num-processes and --process-id go together")
-    if args.num_processes < 1:
-        raise InputError(f"--num-processes = {args.num_processes}: valid range is [1, inf)")
-    if not (0 <= args.process_id < args.num_processes):
-        raise InputError(f"--process-id = {args.process_id}: valid range is [0, {args.num_processes - 1}]")
-    from ..sharding import init_distributed
-
-    init_distributed(coordinator_address=args.coordinator, num_processes=args.num_processes, process_id=args.process_id)
-
-
 # ----------------------------------------------------------------------------- outputs
-
-
-#: Flags that name input files (the argparse destination of each), for the outputs' check.
-INPUT_FLAGS = {
-    "--aero-table": "aero_table",
-    "--falling-table": "falling_table",
-    "--from": "from_file",
-    "--front": "front",
-}
-
-
-def input_files(args) -> list[tuple[str, Path | None]]:
-    """``(flag, path)`` of every input file the command line names (:class:`~discus_jax.cli.outputs.Outputs`)."""
-    return [(flag, getattr(args, dest, None)) for flag, dest in INPUT_FLAGS.items()]
 
 
 def add_output_flags(p: argparse.ArgumentParser, *, json: str | None = None, plot: str | None = None, out=None):

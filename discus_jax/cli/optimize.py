@@ -12,6 +12,7 @@ from .. import variables as V
 from ..robustness import SAMPLERS
 from ..variables import InputError
 from . import flags as F
+from .distributed import add_distributed_flags, start_distributed
 from .outputs import check_new_folder
 
 __all__ = ["register", "run"]
@@ -110,7 +111,7 @@ def run(args) -> int:
         )
     if args.resume is None and args.out is None:
         raise InputError("--out = (missing): give a new folder for the run's files (or --resume DIR)")
-    F.start_distributed(args)  # before anything starts the JAX backend
+    start_distributed(args)  # before anything starts the JAX backend
     import jax
 
     lead = jax.process_index() == 0  # process 0 reports and writes; the others compute
@@ -273,5 +274,5 @@ def register(sub):
     F.add_condition_flags(p)
     F.add_aero_flags(p)
     F.add_integrator_flags(p)
-    F.add_distributed_flags(p)
+    add_distributed_flags(p)
     p.set_defaults(func=run)

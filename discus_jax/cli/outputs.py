@@ -20,7 +20,16 @@ from typing import NamedTuple
 
 from ..variables import InputError
 
-__all__ = ["FIGURE_FORMATS", "Output", "Outputs", "check_new_folder", "check_not_input", "number_or_none", "same_file"]
+__all__ = [
+    "FIGURE_FORMATS",
+    "Output",
+    "Outputs",
+    "check_new_folder",
+    "check_not_input",
+    "input_files",
+    "number_or_none",
+    "same_file",
+]
 
 #: Figure formats matplotlib's Agg backend writes (``--plot`` suffixes; none means ``.png``).
 FIGURE_FORMATS = ("png", "pdf", "svg", "svgz", "eps", "ps", "jpg", "jpeg", "tif", "tiff", "webp")
@@ -68,6 +77,20 @@ def check_new_folder(flag: str, path: Path) -> Path:
             raise InputError(f"{flag} = {path}: cannot create a folder in {parent} ({_why(e)})") from None
         probe.rmdir()
     return path
+
+
+#: Flags that name input files (the argparse destination of each), for the outputs' check.
+INPUT_FLAGS = {
+    "--aero-table": "aero_table",
+    "--falling-table": "falling_table",
+    "--from": "from_file",
+    "--front": "front",
+}
+
+
+def input_files(args) -> list[tuple[str, Path | None]]:
+    """``(flag, path)`` of every input file the command line names (:class:`~discus_jax.cli.outputs.Outputs`)."""
+    return [(flag, getattr(args, dest, None)) for flag, dest in INPUT_FLAGS.items()]
 
 
 def same_file(a: Path, b: Path) -> bool:

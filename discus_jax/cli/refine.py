@@ -23,7 +23,7 @@ from .. import variables as V
 from ..provenance import versions
 from ..variables import InputError
 from . import flags as F
-from .outputs import Outputs, check_new_folder, number_or_none
+from .outputs import Outputs, check_new_folder, input_files, number_or_none
 
 __all__ = ["register", "run"]
 
@@ -191,7 +191,7 @@ def out_files(args, names):
     made = not out.exists()
     out.mkdir(exist_ok=True)
     try:
-        with Outputs(F.input_files(args)) as outs:
+        with Outputs(input_files(args)) as outs:
             yield outs, [outs.file("--out", out / n, figure=n.endswith(".png")) for n in names]
     except BaseException:
         if made:

@@ -11,7 +11,7 @@ from .. import defaults
 from .. import variables as V
 from ..variables import InputError
 from . import flags as F
-from .outputs import Outputs, number_or_none
+from .outputs import Outputs, input_files, number_or_none
 
 __all__ = ["register", "run"]
 
@@ -62,7 +62,7 @@ def run(args) -> int:
         "give smaller sample counts",
     )
     model = F.aero_from_args(args)
-    with Outputs(F.input_files(args)) as outs:
+    with Outputs(input_files(args)) as outs:
         plot = outs.file("--plot", args.plot, figure=True)
         code = _run(args, x, cond, integ, model, plot)
         outs.commit()

@@ -10,7 +10,7 @@ import numpy as np
 from .. import variables as V
 from ..variables import InputError
 from . import flags as F
-from .outputs import Outputs, number_or_none
+from .outputs import Outputs, input_files, number_or_none
 
 __all__ = ["register", "run", "flight_summary", "resolved", "not_resolved_error"]
 
@@ -72,7 +72,7 @@ def run(args) -> int:
     cond = F.conditions_from_args(args)
     integ = F.integrator_from_args(args)
     model = F.aero_from_args(args)
-    with Outputs(F.input_files(args)) as outputs:
+    with Outputs(input_files(args)) as outputs:
         plot = outputs.file("--plot", args.plot, figure=True)
 
         import jax

@@ -19,7 +19,8 @@ from .. import variables as V
 from ..sweep import grid_designs, parse_grid, random_designs
 from ..variables import InputError
 from . import flags as F
-from .outputs import Outputs
+from .distributed import add_distributed_flags, start_distributed
+from .outputs import Outputs, input_files
 from .progress import Progress
 from .simulate import resolved
 
@@ -67,7 +68,7 @@ def register(sub):
         metavar="N",
         help="use the first N devices on the XLA path (default: the backend's choice)",
     )
-    F.add_distributed_flags(p)
+    add_distributed_flags(p)
     F.add_design_flags(p)
     F.add_condition_flags(p)
     F.add_aero_flags(p)
@@ -141,7 +142,7 @@ def _write_plot(path, grids, res, n):
 
 
 def run(args) -> int:
-    F.start_distributed(args)  # before anything starts the JAX backend
+    start_distributed(args)  # before anything starts the JAX backend
     base = F.design_from_args(args)
     cond = F.conditions_from_args(args)
     integ = F.integrator_from_args(args)
@@ -173,7 +174,7 @@ def run(args) -> int:
     sim = make_batch_simulator(cond, model, dtype=dtype, backend=backend, **integ.kwargs)
     lead = jax.process_index() == 0  # every process computes; process 0 reports and writes
 
-    with Outputs(F.input_files(args)) as outputs:
+    with Outputs(input_files(args)) as outputs:
         out = outputs.file("--out", args.out) if lead else None
         plot = outputs.file("--plot", args.plot, figure=True) if lead else None
         progress = Progress("sweep", "throws")

@@ -188,8 +188,8 @@ class OptimizeConfig:
         if not isinstance(d, dict):
             raise ValueError(f"config: expected a JSON object, got {type(d).__name__}")
         d = dict(d)
-        cond = dict(_typed("conditions", d.pop("conditions", {}), (dict,)))
-        aero = dict(_typed("aero", d.pop("aero", {}), (dict,)))
+        cond: dict[str, Any] = dict(_typed("conditions", d.pop("conditions", {}), (dict,)))
+        aero: dict[str, Any] = dict(_typed("aero", d.pop("aero", {}), (dict,)))
         for k in _FLAT_CONDITIONS:
             if k in d:
                 cond[k] = d.pop(k)
@@ -263,15 +263,15 @@ def _is_number(v) -> bool:
     return isinstance(v, (int, float)) and not isinstance(v, bool)
 
 
-def _typed(name: str, value, types: tuple):
+def _typed(name: str, value: Any, types: tuple) -> Any:
     """``value`` if it has one of ``types`` (a JSON bool is not a number), else ``ValueError`` naming it."""
     if isinstance(value, bool) and bool not in types:
         ok = False
     else:
         ok = isinstance(value, types)
     if not ok:
-        names = " or ".join("null" if t is type(None) else {"str": "a string", "int": "an integer",
+        names = " or ".join("null" if t is type(None) else str({"str": "a string", "int": "an integer",
                             "float": "a number", "bool": "true or false", "dict": "an object",
-                            "tuple": "a list"}.get(t.__name__, t.__name__) for t in types)  # fmt: skip
+                            "tuple": "a list"}.get(t.__name__, t.__name__)) for t in types)  # fmt: skip
         raise ValueError(f"{name} = {value!r}: expected {names}")
     return value

@@ -138,8 +138,27 @@ def commands(res: dict) -> str:
     )
 
 
+def fuzz(res: dict) -> str:
+    """``fuzz.py``: the long fuzz's counts, per command and in all."""
+    c = res["counts"]
+    rows = [
+        "| invocations | exit 0 | exit 2 | tracebacks | aborts | other exits | inputs changed | partial outputs "
+        "| killed at the time limit |",
+        "|---|---|---|---|---|---|---|---|---|",
+        f"| {c['invocations']} | {c['exit_0']} | {c['exit_2']} | {c['tracebacks']} | {c['aborts']} | "
+        f"{c['other_exits']} | {c['inputs_changed']} | {c['partial_outputs']} | {c['timed_out']} "
+        f"({c['timed_out'] - c['timed_out_not_explore']} of them `explore` serving) |",
+    ]
+    per = ", ".join(f"{k} {v}" for k, v in res.get("per_command", {}).items())
+    return (
+        "\n".join(rows)
+        + f"\n\n`{res['command']}` ({per}; each a fresh process, at most {res['timeout_s']:.0f} s; "
+        f"{res['wall_s'] / 60:.0f} min in all); {machine_line(res.get('machine'))}.\n"
+    )
+
+
 #: Result kinds by the start of their file name.
-KINDS = {"throughput": throughput, "native": native, "commands": commands}
+KINDS = {"throughput": throughput, "native": native, "commands": commands, "fuzz": fuzz}
 
 
 def render(path: Path, res: dict | None = None) -> str | None:

@@ -698,12 +698,13 @@ def test_nonzero_lift_or_moment_at_zero_aoa_warns_or_is_rejected(tmp_path, colum
         assert str(p) in msg and "line 2" in msg and f"column '{column}'" in msg and "0.03" in msg, msg
 
 
-def test_node_clustering_random_expectation():
+def test_node_clustering_random_expectation(monkeypatch):
     """experiments/node_clustering.py: the ball-in-box volume is π² r⁴ / 2 inside, / 16 at a corner."""
     import importlib.util
     from pathlib import Path
 
     path = Path(__file__).parents[1] / "experiments" / "node_clustering.py"
+    monkeypatch.syspath_prepend(str(path.parent))  # the script's own folder, as when it runs (experiments/common.py)
     spec = importlib.util.spec_from_file_location("node_clustering", path)
     nc = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(nc)

@@ -221,7 +221,19 @@ def test_a_checkpoint_of_the_earlier_layout_resumes_to_its_front(algorithm, tmp_
     assert [r[: len(old[0])] for r in new] == old
     was, now = (json.loads((d / f).read_text()) for f in ("expected_sweet_spot.json", "sweet_spot.json"))
     assert now["design"] == was["design"]
-    assert {k: now[k] for k in was if k not in ("rule",)} == {k: v for k, v in was.items() if k != "rule"}
+    # its statistics: float32 means whose reduction order XLA may choose anew when the compiled statistics gain
+    # outputs (the expected legal distance moved the mean distance by 2 ulps): equal within 1e-6 relative
+    def close(a, b, where):
+        if isinstance(b, dict):
+            assert isinstance(a, dict) and set(a) >= set(b), where
+            for k in b:
+                close(a[k], b[k], f"{where}.{k}")
+        elif isinstance(b, float):
+            assert a == pytest.approx(b, rel=1e-6, abs=1e-9), where
+        else:
+            assert a == b, where
+
+    close({k: v for k, v in now.items() if k != "rule"}, {k: v for k, v in was.items() if k != "rule"}, "sweet_spot")
 
 
 def test_optimize_in_memory_is_the_run_folders_front(nsga_runs):

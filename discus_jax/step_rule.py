@@ -124,7 +124,8 @@ def table_severity(aero: _aero.AeroModel) -> tuple[Float[Array, ""], Float[Array
 
     ``κ = max |s_{i+1} - s_i|`` over the table's geometries, CD, CL and CM and (with
     hysteresis) both branches, with ``s_i`` the slope [1/rad] of the i-th AoA interval;
-    CD's even extension adds ``2 |s_0|`` at 0° (CL and CM, odd, have no kink there).
+    CD's even extension of a symmetric table adds ``2 |s_0|`` at 0° (CL and CM, odd, have
+    no kink there; a signed table's 0° is an inner node, counted with the others).
     ``CM_max = max |CM|``.
     """
     tables = [aero.table] + ([aero.falling] if aero.hysteresis and aero.falling is not None else [])
@@ -134,7 +135,8 @@ def table_severity(aero: _aero.AeroModel) -> tuple[Float[Array, ""], Float[Array
         a = jnp.deg2rad(jnp.asarray(t.aoa_deg))
         s = jnp.diff(c, axis=1) / jnp.diff(a)[None, :, None]
         kappa = jnp.maximum(kappa, jnp.max(jnp.abs(jnp.diff(s, axis=1)), initial=0.0))
-        kappa = jnp.maximum(kappa, jnp.max(2 * jnp.abs(s[:, 0, 0])))
+        if not t.signed:  # CD's even extension at 0 (a signed table holds 0 as an inner node)
+            kappa = jnp.maximum(kappa, jnp.max(2 * jnp.abs(s[:, 0, 0])))
         cm = jnp.maximum(cm, jnp.max(jnp.abs(c[:, :, 2])))
     return kappa, cm
 

@@ -28,6 +28,8 @@ from .table import (
     AeroTable,
     TableWarning,
     load_table,
+    save_table,
+    table_from_curves,
 )
 
 #: Interpolation names accepted by :func:`default_model` and the CLI (keys of :data:`INTERPOLANTS`).
@@ -42,6 +44,8 @@ __all__ = [
     "DEFAULT_TABLE",
     "DEFAULT_FALLING_TABLE",
     "load_table",
+    "save_table",
+    "table_from_curves",
     "AeroModel",
     "Curve",
     "default_model",

@@ -3,7 +3,8 @@
 Per trajectory, :func:`prepare` asks the model's interpolant for a
 :class:`~discus_jax.aero.Curve` at the discus's normalized sizes; per RK4 stage,
 :func:`coefficients` looks up (CD, CL, CM) at the AoA, with CD even and CL, CM odd
-in the AoA (the table holds AoA >= 0).
+in the AoA for a symmetric table (AoA >= 0), at the signed AoA for a signed one
+(AoA -90..90, :attr:`~discus_jax.aero.AeroTable.signed`).
 
 Forces (reference area S = π (w/2)^2, reference length w, q = ½ ρ |v|^2)
 ----------------------------------------------------------------------
@@ -90,6 +91,11 @@ class AeroModel:
             raise InputError(
                 f"interp = {self.interp!r}: expected an interpolant object (aero.INTERPOLANTS lists the named ones)"
             )
+        if self.hysteresis and self.table.signed:
+            raise InputError(
+                f"hysteresis with the signed table {self.table.source} (AoA -90..90): the stall hysteresis is "
+                "defined on |AoA| of a symmetric table (AoA 0..90)"
+            )
         if self.hysteresis:
             if self.falling is None:
                 raise InputError("hysteresis needs a falling-AoA branch table (falling=...)")
@@ -164,7 +170,8 @@ def prepare(model: AeroModel, x_si) -> Curve:
 
 
 def coefficients(model: AeroModel, curve: Curve, alpha_deg, separated=False):
-    """(CD, CL, CM) at AoA ``alpha_deg`` (any sign, [-90, 90]) for a prepared curve.
+    """(CD, CL, CM) at AoA ``alpha_deg`` (any sign, [-90, 90]) for a prepared curve
+    (symmetric table: CD even, CL and CM odd in the AoA; signed table: as tabulated).
 
     ``separated`` selects the falling branch when hysteresis is on.
     Returns ``float[3]``.
@@ -173,11 +180,15 @@ def coefficients(model: AeroModel, curve: Curve, alpha_deg, separated=False):
 
 
 def _coefficients3(model: AeroModel, curve: Curve, alpha_deg, separated=False):
-    """:func:`coefficients` as three scalars ``(cd, cl, cm)``. CD is even in the AoA,
-    CL and CM odd (the table holds AoA >= 0)."""
+    """:func:`coefficients` as three scalars ``(cd, cl, cm)``. A symmetric table (AoA >= 0)
+    gives CD even in the AoA and CL, CM odd; a signed table (``table.signed``, AoA -90..90)
+    is looked up at the signed AoA."""
+    uniform = model.table.uniform
+    if model.table.signed:
+        c = model.interp.lookup(curve, curve.rising, curve.rising_d2, alpha_deg, uniform)
+        return c[0], c[1], c[2]  # no hysteresis on a signed table (AeroModel.check)
     a = jnp.abs(alpha_deg)
     sgn = jnp.where(alpha_deg < 0, -1.0, 1.0).astype(jnp.result_type(alpha_deg))
-    uniform = model.table.uniform
     c = model.interp.lookup(curve, curve.rising, curve.rising_d2, a, uniform)
     if model.hysteresis:
         c = jnp.where(separated, model.interp.lookup(curve, curve.falling, curve.falling_d2, a, uniform), c)

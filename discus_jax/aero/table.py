@@ -1,17 +1,23 @@
 """Coefficient tables: the CSV format, :class:`AeroTable`, :func:`load_table` and its validation.
 
 A table is a CSV with columns ``d_fca_mm,r_mr_mm,thk_mm,w_mm,aoa_deg,cd,cl,cm``:
-one block of rows per discus geometry, AoA ascending over [0, 90] degrees. The
-project ships a documented model in the seed's shape (``aero_data/``, 13
-geometries x 19 AoA = 247 cases); users bring their own in the same format
-(a single geometry is valid). :func:`load_table` rejects malformed files with
-an error naming the file, the row (line number) and the column.
+one block of rows per discus geometry, AoA ascending over [0, 90] degrees
+(*symmetric*) or over [-90, 90] degrees (*signed*). The project ships a documented
+model in the seed's shape (``aero_data/``, 13 geometries x 19 AoA = 247 cases);
+users bring their own in the same format (a single geometry is valid).
+:func:`load_table` rejects malformed files with an error naming the file, the row
+(line number) and the column.
 
-Negative angles of attack use the discus's top/bottom symmetry:
-``CD(-α) = CD(α)``, ``CL(-α) = -CL(α)``, ``CM(-α) = -CM(α)``. A table whose CL or
-CM is not zero at α = 0 makes that odd extension jump at 0 by ``2 CL(0)`` (a
-discontinuity every throw crosses): :func:`load_table` warns (:class:`TableWarning`)
-or, with ``strict=True``, rejects it.
+Symmetric tables (every geometry spans 0..90): negative angles of attack use the
+discus's top/bottom symmetry, ``CD(-α) = CD(α)``, ``CL(-α) = -CL(α)``, ``CM(-α) = -CM(α)``.
+A table whose CL or CM is not zero at α = 0 makes that odd extension jump at 0 by
+``2 CL(0)`` (a discontinuity every throw crosses): :func:`load_table` warns
+(:class:`TableWarning`) or, with ``strict=True``, rejects it.
+
+Signed tables (every geometry spans -90..90): a disc without top/bottom symmetry
+(a cambered disc-golf disc, whose CL and CM are not zero at α = 0) gives its
+coefficients at negative AoA itself; the model looks them up at the signed AoA and
+nothing is extended. A table mixing the two kinds is rejected.
 """
 
 from __future__ import annotations
@@ -36,6 +42,8 @@ __all__ = [
     "DEFAULT_TABLE",
     "DEFAULT_FALLING_TABLE",
     "load_table",
+    "save_table",
+    "table_from_curves",
 ]
 
 COLUMNS = ("d_fca_mm", "r_mr_mm", "thk_mm", "w_mm", "aoa_deg", "cd", "cl", "cm")
@@ -76,7 +84,7 @@ class AeroTable:
 
     Attributes:
         geometry: ``float[G, 4]`` sizes (D_FCA, R_MR, THK, w) in mm.
-        aoa_deg: ``float[A]`` ascending AoA grid from 0 to 90 (union of the file's grids).
+        aoa_deg: ``float[A]`` ascending AoA grid from 0 (``signed``: -90) to 90 (union of the file's grids).
         coeffs: ``float[G, A, 3]`` (CD, CL, CM) on that grid (exact resampling of the
             piecewise-linear curves).
         cases: ``float[N, 5]`` the file's rows (sizes mm, AoA deg), for eq (16).
@@ -84,6 +92,8 @@ class AeroTable:
         uniform: the AoA grid is uniformly spaced (static; enables index arithmetic).
         source: file path or description (static, for provenance).
         warnings: what :func:`load_table` reported about the table (static).
+        signed: the table spans AoA -90..90 and is looked up at the signed AoA (static);
+            False: it spans 0..90 and negative AoA use the odd/even extension.
     """
 
     geometry: np.ndarray
@@ -94,12 +104,18 @@ class AeroTable:
     uniform: bool = True
     source: str = ""
     warnings: tuple[str, ...] = ()
+    signed: bool = False
+
+    @property
+    def aoa_low(self) -> float:
+        """The smallest AoA the table holds [deg]: 0 (symmetric) or -90 (signed)."""
+        return -90.0 if self.signed else 0.0
 
     def _key(self):
         arrays = (self.geometry, self.aoa_deg, self.coeffs, self.cases, self.case_coeffs)
         if not all(isinstance(a, np.ndarray) for a in arrays):  # traced: identity
             return (id(self),)
-        return (self.uniform, self.source, self.warnings) + tuple((a.shape, a.tobytes()) for a in arrays)
+        return (self.uniform, self.source, self.warnings, self.signed) + tuple((a.shape, a.tobytes()) for a in arrays)
 
     def __eq__(self, other):
         return isinstance(other, AeroTable) and (self is other or self._key() == other._key())
@@ -111,7 +127,7 @@ class AeroTable:
 jax.tree_util.register_dataclass(
     AeroTable,
     data_fields=["geometry", "aoa_deg", "coeffs", "cases", "case_coeffs"],
-    meta_fields=["uniform", "source", "warnings"],
+    meta_fields=["uniform", "source", "warnings", "signed"],
 )
 
 
@@ -128,13 +144,15 @@ def load_table(path: str | Path, strict: bool = False) -> AeroTable:
     """Read and validate a coefficient CSV (format in the module docstring).
 
     Raises :class:`InputError` naming the file, line and column for: a missing
-    column, an empty table, a non-numeric or NaN/inf value, AoA outside [0, 90],
+    column, an empty table, a non-numeric or NaN/inf value, AoA outside [-90, 90],
     AoA not ascending or duplicated within a geometry, a geometry whose AoA does
-    not span 0..90, CD < 0, or non-positive sizes.
+    not span 0..90 (symmetric) or -90..90 (signed), geometries of both kinds, CD < 0,
+    or non-positive sizes.
 
-    CL or CM at AoA 0 with ``|value| > ZERO_AOA_TOL`` (the odd extension to negative
-    AoA jumps there): a :class:`TableWarning` naming file, line, column and value,
-    also kept in :attr:`AeroTable.warnings`; with ``strict=True`` an :class:`InputError`.
+    A symmetric table's CL or CM at AoA 0 with ``|value| > ZERO_AOA_TOL`` (the odd
+    extension to negative AoA jumps there): a :class:`TableWarning` naming file, line,
+    column and value, also kept in :attr:`AeroTable.warnings`; with ``strict=True`` an
+    :class:`InputError`. A signed table has no such condition (nothing is extended).
     """
     path = Path(path)
     try:
@@ -182,9 +200,14 @@ def load_table(path: str | Path, strict: bool = False) -> AeroTable:
         if bad.size:
             _fail(path, lines[bad[0]], col, f"{data[bad[0], j]:g} mm: sizes must be > 0")
     aoa = data[:, 4]
-    bad = np.nonzero((aoa < 0) | (aoa > 90))[0]
+    bad = np.nonzero((aoa < -90) | (aoa > 90))[0]
     if bad.size:
-        _fail(path, lines[bad[0]], "aoa_deg", f"{aoa[bad[0]]:g} deg is outside the valid range [0, 90]")
+        _fail(
+            path,
+            lines[bad[0]],
+            "aoa_deg",
+            f"{aoa[bad[0]]:g} deg is outside the valid range [0, 90] (or [-90, 90] for a signed table)",
+        )
     bad = np.nonzero(data[:, 5] < 0)[0]
     if bad.size:
         _fail(path, lines[bad[0]], "cd", f"{data[bad[0], 5]:g}: a drag coefficient must be >= 0")
@@ -198,6 +221,8 @@ def load_table(path: str | Path, strict: bool = False) -> AeroTable:
             members[key] = []
             geoms.append(key)
         members[key].append(k)
+    signed = bool(aoa[members[geoms[0]][0]] < 0)  # the first geometry sets the kind
+    low = -90.0 if signed else 0.0
     for key in geoms:
         idx = members[key]
         a = aoa[idx]
@@ -206,14 +231,19 @@ def load_table(path: str | Path, strict: bool = False) -> AeroTable:
                 _fail(path, lines[idx[t]], "aoa_deg", f"{a[t]:g} deg duplicated for geometry {_geom(key)} mm")
             if a[t] < a[t - 1]:
                 _fail(path, lines[idx[t]], "aoa_deg", f"{a[t]:g} deg after {a[t - 1]:g}: AoA must be ascending")
-        if a[0] != 0.0 or a[-1] != 90.0:
+        if a[0] != low or a[-1] != 90.0:
+            kind = (
+                "the table is signed (its first geometry starts below 0), so each geometry must span -90..90 deg"
+                if signed
+                else "each geometry must span 0..90 deg (symmetric table) or -90..90 deg (signed table)"
+            )
             _fail(
                 path,
-                lines[idx[0]] if a[0] != 0.0 else lines[idx[-1]],
+                lines[idx[0]] if a[0] != low else lines[idx[-1]],
                 "aoa_deg",
-                f"geometry {_geom(key)} mm covers {a[0]:g}..{a[-1]:g} deg; each geometry must span 0..90 deg",
+                f"geometry {_geom(key)} mm covers {a[0]:g}..{a[-1]:g} deg; {kind}",
             )
-    notes = _zero_aoa_findings(path, data, lines, geoms, members, strict)
+    notes = () if signed else _zero_aoa_findings(path, data, lines, geoms, members, strict)
     grid = np.unique(aoa)
     coeffs = np.empty((len(geoms), grid.size, 3))
     for g, key in enumerate(geoms):
@@ -231,7 +261,44 @@ def load_table(path: str | Path, strict: bool = False) -> AeroTable:
         uniform=uniform,
         source=str(path),
         warnings=notes,
+        signed=signed,
     )
+
+
+def table_from_curves(geometry, aoa_deg, coeffs, *, signed: bool | None = None, source: str = "") -> AeroTable:
+    """An :class:`AeroTable` from curves on one AoA grid: ``geometry: float[G, 4]`` (mm),
+    ``aoa_deg: float[A]`` ascending from 0 or -90 to 90, ``coeffs: float[G, A, 3]``.
+
+    ``signed`` defaults to ``aoa_deg[0] < 0``. The rows (``cases``) are every geometry at
+    every grid AoA, the form :func:`save_table` writes.
+    """
+    geometry = np.asarray(geometry, dtype=float).reshape(-1, 4)
+    grid = np.asarray(aoa_deg, dtype=float)
+    coeffs = np.asarray(coeffs, dtype=float).reshape(geometry.shape[0], grid.size, 3)
+    signed = bool(grid[0] < 0) if signed is None else bool(signed)
+    if grid[0] != (-90.0 if signed else 0.0) or grid[-1] != 90.0 or np.any(np.diff(grid) <= 0):
+        raise ValueError(f"AoA grid {grid[0]:g}..{grid[-1]:g}: must ascend from {'-90' if signed else '0'} to 90 deg")
+    cases = np.concatenate([np.repeat(geometry, grid.size, axis=0), np.tile(grid, geometry.shape[0])[:, None]], axis=1)
+    d = np.diff(grid)
+    return AeroTable(
+        geometry=geometry,
+        aoa_deg=grid,
+        coeffs=coeffs,
+        cases=cases,
+        case_coeffs=coeffs.reshape(-1, 3).copy(),
+        uniform=bool(np.allclose(d, d[0], rtol=1e-9, atol=1e-12)),
+        source=source,
+        signed=signed,
+    )
+
+
+def save_table(table: AeroTable, path: str | Path) -> None:
+    """Write ``table``'s rows in the CSV format :func:`load_table` reads (``COLUMNS``, 9 significant
+    digits for the coefficients), so that ``load_table(path)`` gives the same curves."""
+    rows = [",".join(COLUMNS)]
+    for case, c in zip(np.asarray(table.cases), np.asarray(table.case_coeffs)):
+        rows.append(",".join([*(f"{v:.6g}" for v in case[:4]), f"{case[4]:.9g}", *(f"{v:.9g}" for v in c)]))
+    Path(path).write_text("\n".join(rows) + "\n")
 
 
 def _zero_aoa_findings(path, data, lines, geoms, members, strict) -> tuple[str, ...]:

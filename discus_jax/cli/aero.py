@@ -63,7 +63,7 @@ def run(args) -> int:
         if plot is not None:
             from ..plots import plot_coefficients
 
-            grid = np.linspace(0.0, 90.0, 361)
+            grid = np.linspace(model.table.aoa_low, 90.0, 361 if not model.table.signed else 721)
             plot_coefficients(
                 grid,
                 np.asarray(f(jnp.asarray(grid))),

@@ -112,6 +112,8 @@ def unsupported_reason(aero: _aero.AeroModel, *, solver: Solver | None = None, d
         return f"dtype {np.dtype(dtype).name}: the native kernel has float32 and float64"
     if jax.process_count() != 1:
         return "multi-process runs use the XLA path"
+    if aero.enabled and aero.table.signed:
+        return "a signed table (AoA -90..90): the native kernel reads |AoA| with the odd extension"
     if aero.enabled:
         x = jax.ShapeDtypeStruct((14,), np.dtype(dtype))
         curve = jax.eval_shape(lambda xs: _aero.prepare(aero, xs), x)

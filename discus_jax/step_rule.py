@@ -72,6 +72,17 @@ class StepRule(NamedTuple):
     for a spinning discus (τ <= 1), the rule is the one calibrated there (``turn_rad``,
     ``cm_moment``, ``h_base``: ``experiments/step_rule.py``, ``tests/test_reference.py``);
     ``tests/test_step_rule_tables.py`` checks it on other tables (worst error <= 1 cm).
+
+    Fast spin: the integrator takes the coning of n about the step's initial H exactly,
+    but the slow remainder ``((H - H0) × n) / I_L`` is carried in the frame that cones
+    with it, so RK4 sees it oscillate at the coning rate ``ω_c = |H| / I_L ≈ (I_T / I_L) R``.
+    Its local error per step grows as ``(ω_c h)^5`` and a flight takes ``T / h`` steps, so
+    the landing error grows as ``T ω_c (ω_c h)^4``: to hold it at the level of the GA box's
+    fastest coning ``ω_ref = coning_ref`` at ``ω_ref h = coning_rad``, the step is halved
+    until ``ω_c h <= coning_rad · min(1, ω_ref / ω_c)^(1/4)``. On the GA box (R <= 7 rev/s,
+    |P|, |Q| <= 3 rev/s) ω_c stays below about 90 rad/s, the 20 ms step turns by at most
+    1.8 rad and the cap never acts; above about 7.5 rev/s it does, where without it a
+    30 rev/s disc-golf disc landed up to 27 cm from the reference (``tests/test_spin.py``).
     The static scan bound of :func:`~discus_jax.throw.simulate` is ``t_max / h_min``.
     """
 
@@ -83,6 +94,8 @@ class StepRule(NamedTuple):
     cm_ref: float = SHIPPED_CM_MAX
     kink_ref: float = SHIPPED_KINK
     tumble_halvings: int = 2
+    coning_rad: float = 2.0
+    coning_ref: float = 90.0
 
 
 AUTO_STEP = StepRule()
@@ -101,6 +114,8 @@ def check_step(step) -> None:
         if not (
             0 < step.h_min <= step.h_base <= step.h_max <= 0.1
             and step.turn_rad > 0
+            and step.coning_rad > 0
+            and step.coning_ref > 0
             and step.cm_moment >= 0
             and step.cm_ref > 0
             and step.kink_ref > 0
@@ -108,7 +123,7 @@ def check_step(step) -> None:
             and 0 <= step.tumble_halvings
         ):
             raise ValueError(
-                f"step rule {step}: need 0 < h_min <= h_base <= h_max <= 0.1 s, turn_rad, cm_ref, kink_ref > 0, "
+                f"step rule {step}: need 0 < h_min <= h_base <= h_max <= 0.1 s, turn_rad, coning_rad, coning_ref, cm_ref, kink_ref > 0, "
                 "cm_moment >= 0, tumble_halvings an integer >= 0"
             )
         for lo, hi in ((step.h_min, step.h_base), (step.h_base, step.h_max)):
@@ -230,6 +245,10 @@ def step_for(
     # a discus that barely spins tumbles: halve while log2(sqrt(I_L M) / (I_T |R|)) > k, at most tumble_halvings times
     for k in range(min(n_half, rule.tumble_halvings)):
         h = jnp.where(rates.tumble > 2.0**k, 0.5 * h, h)
+    # fast spin: halve while the coning turns n by more than its limit per step
+    limit = rule.coning_rad * jnp.minimum(1.0, rule.coning_ref / jnp.maximum(rates.coning, 1e-30)) ** 0.25
+    for _ in range(int(round(math.log2(rule.h_max / rule.h_min)))):
+        h = jnp.where(rates.coning * h > limit, 0.5 * h, h)
     return jnp.maximum(h, jnp.asarray(rule.h_min, dtype))
 
 

@@ -154,14 +154,16 @@ def as_dict(x) -> dict[str, float]:
 # Physical validity (not the GA box: a left-handed throw with R < 0 is a valid throw).
 # The rates are bounded by what a human can impart, with a wide margin, and by what the
 # integrator's step resolves: Table 1's GA box has |P|, |Q| <= 3 and 0 <= R <= 7 rev/s
-# (world-class throws spin at 6-7 rev/s); beyond 10 rev/s of wobble or 20 rev/s of spin a
-# discus is no longer thrown by hand and the per-throw step rule is not calibrated there.
+# (world-class discus throws spin at 6-7 rev/s, a disc-golf driver at about 22 rev/s);
+# beyond 10 rev/s of wobble or 30 rev/s of spin a disc is no longer thrown by hand, and
+# the per-throw step rule is checked against the reference up to 30 rev/s
+# (tests/test_spin.py).
 _PHYSICAL: dict[str, tuple[float, float, bool, bool]] = {
     # name: (low, high, low_open, high_open)
     "gamma": (-90.0, 90.0, True, True),
     "p": (-10.0, 10.0, False, False),
     "q": (-10.0, 10.0, False, False),
-    "r": (-20.0, 20.0, False, False),
+    "r": (-30.0, 30.0, False, False),
     "i_t": (0.0, math.inf, True, True),
     "mass": (0.0, math.inf, True, True),
     "d_fca": (0.0, math.inf, True, True),

@@ -824,10 +824,10 @@ def test_conditions_physical_envelope(field, value, text):
     COND.validate()  # the seed's conditions are inside
 
 
-@pytest.mark.parametrize("name, value", [("p", 10.5), ("q", -11.0), ("r", 20.5), ("r", 1e6)])
+@pytest.mark.parametrize("name, value", [("p", 10.5), ("q", -11.0), ("r", 30.5), ("r", 1e6)])
 def test_design_rates_physical_envelope(name, value):
     with pytest.raises(V.InputError) as e:
         V.validate_design(V.design(**{name: value}))
-    lim = "[-20, 20]" if name == "r" else "[-10, 10]"
+    lim = "[-30, 30]" if name == "r" else "[-10, 10]"
     assert f"{name} = {value:g} rev/s: valid range is {lim} rev/s" in str(e.value)
-    V.validate_design(V.design(**{name: -value / abs(value) * (9.9 if name != "r" else 19.9)}))
+    V.validate_design(V.design(**{name: -value / abs(value) * (9.9 if name != "r" else 29.9)}))

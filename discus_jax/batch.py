@@ -145,7 +145,7 @@ def sharded_simulate(
     """
     _check_chunk(chunk)
     solver = (DEFAULT_SOLVER if solver is None else solver).check()
-    if chosen_backend(backend, aero, solver, x.dtype) == "native":
+    if chosen_backend(backend, aero, solver, x.dtype, conditions=conditions) == "native":
         from .native import sharded_simulate as native_sharded
 
         return native_sharded(x, conditions, aero, solver=solver, t_max=t_max)
@@ -268,7 +268,7 @@ def make_batch_simulator(
     if aero is None:
         aero = default_aero()
     solver = (DEFAULT_SOLVER if solver is None else solver).check()
-    if chosen_backend(backend, aero, solver, dtype, devices) == "native":
+    if chosen_backend(backend, aero, solver, dtype, devices, conditions) == "native":
         from .native import make_native_simulator
 
         return make_native_simulator(conditions, aero, solver=solver, t_max=t_max, dtype=dtype)
@@ -290,13 +290,14 @@ def make_batch_simulator(
 # ---------------------------------------------------------------- native backend hook
 
 
-def chosen_backend(backend: str, aero, solver: Solver | None, dtype, devices=None) -> str:
+def chosen_backend(backend: str, aero, solver: Solver | None, dtype, devices=None, conditions=None) -> str:
     """``"xla"`` or ``"native"``: what ``backend`` (``"auto"`` | ``"xla"`` | ``"native"``)
     runs for this configuration. ``"auto"`` with named ``devices`` is ``"xla"`` (the caller
     asked for a mesh, which only the XLA path uses); otherwise
-    :func:`discus_jax.native.resolve_backend` decides."""
+    :func:`discus_jax.native.resolve_backend` decides (``conditions``: a wind profile the
+    kernel does not blow runs XLA)."""
     if backend == "xla" or (backend == "auto" and devices is not None):
         return "xla"
     from .native import resolve_backend
 
-    return resolve_backend(backend, aero, solver=solver, dtype=dtype)
+    return resolve_backend(backend, aero, solver=solver, dtype=dtype, conditions=conditions)

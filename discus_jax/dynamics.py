@@ -46,6 +46,7 @@ __all__ = [
     "FlightParams",
     "InertialState",
     "flight_params",
+    "wind_factor",
     "body_initial_state",
     "inertial_initial_state",
     "body_rhs",
@@ -57,7 +58,12 @@ _I = {n: index(n) for n in ("gamma", "chi", "yaw", "pitch", "roll", "p", "q", "r
 
 
 class FlightParams(NamedTuple):
-    """Per-trajectory constants (SI). All scalars except ``wind`` (float[3]) and ``curve``."""
+    """Per-trajectory constants (SI). All scalars except ``wind`` (float[3]) and ``curve``.
+
+    ``wind_z0`` and ``wind_ln_ref`` are None for a constant wind; for the logarithmic
+    profile (:class:`~discus_jax.variables.Conditions`) the roughness length z0 [m] and
+    ``ln(H / z0)`` (see :func:`wind_factor`).
+    """
 
     mass: jax.Array
     i_t: jax.Array
@@ -68,11 +74,17 @@ class FlightParams(NamedTuple):
     wind: jax.Array
     curve: _aero.Curve
     model: _aero.AeroModel
+    wind_z0: jax.Array | None = None
+    wind_ln_ref: jax.Array | None = None
 
 
 def flight_params(x_si, conditions: Conditions, model: _aero.AeroModel) -> FlightParams:
     """Constants of one throw from its SI design vector ``x_si: float[14]``."""
     dt = jnp.result_type(x_si)
+    z0 = ln_ref = None
+    if conditions.wind_profile == "log":
+        z0 = jnp.asarray(conditions.roughness, dt)
+        ln_ref = jnp.log(jnp.asarray(conditions.wind_height, dt) / z0)
     return FlightParams(
         mass=x_si[_I["mass"]],
         i_t=x_si[_I["i_t"]],
@@ -83,7 +95,26 @@ def flight_params(x_si, conditions: Conditions, model: _aero.AeroModel) -> Fligh
         wind=jnp.asarray(conditions.wind, dt),
         curve=_aero.prepare(model, x_si),
         model=model,
+        wind_z0=z0,
+        wind_ln_ref=ln_ref,
     )
+
+
+def wind_factor(p: FlightParams, z_e):
+    """The wind at ``Z_E = z_e`` over the given wind, ``u(h) / u(H)`` (1 for a constant wind).
+
+    The logarithmic surface layer (neutral stability)::
+
+        u(h) / u(H) = ln(h / z0) / ln(H / z0),    h = max(-Z_E, z0)
+
+    (Z_E down, so ``-Z_E`` is the height above ground): the wind given at height H,
+    zero at and below the roughness length z0, growing as ``ln h`` above it. Its
+    derivative in h is ``1 / (h ln(H / z0))`` above z0 and 0 below (the clamp).
+    """
+    if p.wind_z0 is None or p.wind_ln_ref is None:
+        return None
+    h = jnp.maximum(-z_e, p.wind_z0)
+    return jnp.log(h / p.wind_z0) / p.wind_ln_ref
 
 
 def _release(x_si: Float[Array, "14"], conditions: Conditions):
@@ -123,7 +154,8 @@ def body_rhs(y, p: FlightParams, separated=False):
     """Eqs (5)-(15). ``y: float[13]`` -> ``(dy/dt float[13], AoA deg)``."""
     vb, om, q = y[3:6], y[6:9], y[9:13]
     c = quat_to_dcm(q)  # body -> inertial, eq (15)
-    v_rel = vb - c.T @ p.wind
+    k = wind_factor(p, y[2])
+    v_rel = vb - c.T @ (p.wind if k is None else p.wind * k)
     ez = jnp.asarray(_EZ, y.dtype)
     if p.model.enabled:
         f_a, m_a, alpha = _aero.aero_forces_moments(p.model, p.curve, v_rel, ez, p.rho, p.w, separated)
@@ -176,7 +208,8 @@ def inertial_derivative(s: InertialState, p: FlightParams, separated=False, h0: 
 
     Returns ``(derivative InertialState, AoA deg)``.
     """
-    v_rel = s.vel - Vec3.of(p.wind)
+    k = wind_factor(p, s.pos.z)
+    v_rel = s.vel - (Vec3.of(p.wind) if k is None else Vec3.of(p.wind).scale(k))
     if p.model.enabled:
         f_a, m_a, alpha = _aero.forces_moments(p.model, p.curve, v_rel, s.n, p.rho, p.w, separated)
     else:

@@ -205,7 +205,7 @@ def make_robust_evaluator(
     smp = check_sampler(sampler, n)
     if aero is None:
         aero = default_aero()
-    backend = chosen_backend(backend, aero, solver, dtype, devices)
+    backend = chosen_backend(backend, aero, solver, dtype, devices, conditions)
     mesh = batch_mesh(devices)
     base = sobol_base(n, sobol_seed) if smp.needs_base else None
     half = jnp.asarray(MC_HALF_WIDTH, dtype)

@@ -38,6 +38,7 @@ __all__ = [
     "SWEET_SPOT",
     "Conditions",
     "InputError",
+    "WIND_PROFILES",
     "to_si",
     "from_si",
     "design",
@@ -210,6 +211,15 @@ class Conditions:
     (Z_E points down, so -1.6 m is 1.6 m above ground), the 34.92° landing sector
     (eqs 19-20), sea-level air, standard gravity, no wind.
 
+    The wind profile (``wind_profile``): ``"constant"`` (default) blows ``wind`` at every
+    height; ``"log"``, the neutral atmospheric surface layer, blows ``wind`` at height
+    ``wind_height`` H above ground and at height ``h = -Z_E`` ::
+
+        u(h) = wind · ln(h / z0) / ln(H / z0),      h clamped to >= z0 (no wind below z0)
+
+    with the aerodynamic roughness length z0 (``roughness``: 0.0002 m open water,
+    0.03 m short grass, 0.1 m long grass / crops, 0.5-1 m suburbs and woods).
+
     Attributes:
         speed: release speed |V| [m/s].
         release: release point (X_E, Y_E, Z_E) [m], Z_E < 0 above ground.
@@ -220,6 +230,9 @@ class Conditions:
         sector_deg: landing-sector opening angle [deg] (eq 20).
         i_l: moment of inertia about a diameter [kg m^2]; NaN (default) derives it
             from the design as ``I_L = 0.5 I_T + m THK^2 / 12`` (see :func:`longitudinal_inertia`).
+        wind_profile: ``"constant"`` (default) or ``"log"`` (static; see above).
+        wind_height: H, the height above ground at which ``wind`` blows with the log profile [m].
+        roughness: z0, the roughness length of the log profile [m].
     """
 
     speed: float = 26.0
@@ -229,6 +242,9 @@ class Conditions:
     wind: tuple[float, float, float] = (0.0, 0.0, 0.0)
     sector_deg: float = 34.92
     i_l: float = float("nan")
+    wind_profile: str = "constant"
+    wind_height: float = 10.0
+    roughness: float = 0.03
 
     def validate(self, *, flags: bool = False) -> Conditions:
         """Raise :class:`InputError` for a condition outside the physical envelope; return self.
@@ -242,7 +258,9 @@ class Conditions:
         * ``wind`` |wind| <= 30 m/s: a storm; competitions are held in < 5 m/s;
         * ``release`` |X|, |Y| <= 10 m (the circle is 2.5 m across) and -3 <= Z < 0 m
           (released by hand above ground, Z_E down);
-        * ``sector_deg`` (0, 180) deg; ``i_l`` > 0 or NaN.
+        * ``sector_deg`` (0, 180) deg; ``i_l`` > 0 or NaN;
+        * ``wind_profile`` one of :data:`WIND_PROFILES`; ``wind_height`` (0, 100] m (the
+          standard anemometer height is 10 m); ``roughness`` (0, 2] m and below ``wind_height``.
 
         With ``flags`` the message names the CLI flag (``--speed``) instead of the field.
         """
@@ -281,8 +299,22 @@ class Conditions:
         il = float(self.i_l)
         if not np.isnan(il) and not (np.isfinite(il) and il > 0):
             raise InputError(f"{lab('i_l')} = {il:g} kg m^2: valid range is (0, inf) kg m^2 (or NaN to derive it)")
+        if self.wind_profile not in WIND_PROFILES:
+            raise InputError(
+                f"{lab('wind_profile')} = {self.wind_profile!r}: valid values are {', '.join(map(repr, WIND_PROFILES))}"
+            )
+        hh, z0 = float(self.wind_height), float(self.roughness)
+        if not (np.isfinite(hh) and 0 < hh <= 100):
+            raise InputError(f"{lab('wind_height')} = {hh:g} m: valid range is (0, 100] m")
+        if not (np.isfinite(z0) and 0 < z0 <= 2 and z0 < hh):
+            raise InputError(
+                f"{lab('roughness')} = {z0:g} m: valid range is (0, 2] m and below {lab('wind_height')} = {hh:g} m"
+            )
         return self
 
+
+#: ``Conditions.wind_profile`` values: the wind at every height, or the logarithmic surface layer.
+WIND_PROFILES = ("constant", "log")
 
 _CONDITION_FLAGS = {
     "speed": "--speed",
@@ -292,16 +324,20 @@ _CONDITION_FLAGS = {
     "wind": "--wind",
     "sector_deg": "--sector",
     "i_l": "--il",
+    "wind_profile": "--wind-profile",
+    "wind_height": "--wind-height",
+    "roughness": "--roughness",
 }
 
 
 def _conditions_flatten(c: Conditions):
-    leaves = (c.speed, c.release, c.rho, c.g, c.wind, c.sector_deg, c.i_l)
-    return leaves, None
+    leaves = (c.speed, c.release, c.rho, c.g, c.wind, c.sector_deg, c.i_l, c.wind_height, c.roughness)
+    return leaves, c.wind_profile
 
 
-def _conditions_unflatten(_, leaves):
-    return Conditions(*leaves)
+def _conditions_unflatten(profile, leaves):
+    speed, release, rho, g, wind, sector_deg, i_l, wind_height, roughness = leaves
+    return Conditions(speed, release, rho, g, wind, sector_deg, i_l, profile, wind_height, roughness)
 
 
 import jax  # noqa: E402  (registration only)

@@ -69,6 +69,8 @@ __all__ = [
     "optimizer_from_args",
     "start_distributed",
     "library_error",
+    "add_wind_profile_flags",
+    "wind_profile_from_args",
 ]
 
 
@@ -324,6 +326,7 @@ def add_condition_flags(p: argparse.ArgumentParser):
         default=None,
         help="I_L about a diameter [kg m^2] (default: 0.5 I_T + m THK^2/12)",
     )
+    add_wind_profile_flags(g)
 
 
 def conditions_from_args(args) -> V.Conditions:
@@ -338,6 +341,7 @@ def conditions_from_args(args) -> V.Conditions:
         wind=(wx, wy, wz),
         sector_deg=float(args.sector),
         i_l=float("nan") if args.il is None else float(args.il),
+        **wind_profile_from_args(args),
     )
     return c.validate(flags=True)
 
@@ -567,3 +571,45 @@ def add_output_flags(p: argparse.ArgumentParser, *, json: str | None = None, plo
         g.add_argument("--plot", type=Path, default=None, metavar="PNG", help=plot)
     if out is not None:
         g.add_argument("--out", type=Path, default=None, metavar=out[0], help=out[1])
+
+
+# ----------------------------------------------------------------------------- wind profile
+#
+# A self-contained addition (issue 24): the wind profile joins the condition flags, whose
+# group calls the function below.
+
+
+def add_wind_profile_flags(g):
+    """``--wind-profile constant|log``, ``--wind-height H``, ``--roughness Z0``
+    (:class:`~discus_jax.variables.Conditions`)."""
+    c = V.Conditions()
+    g.add_argument(
+        "--wind-profile",
+        choices=V.WIND_PROFILES,
+        default=c.wind_profile,
+        help="constant: --wind at every height (default); log: --wind at --wind-height above ground, "
+        "u(h) = u ln(h/z0)/ln(H/z0), none below --roughness",
+    )
+    g.add_argument(
+        "--wind-height",
+        type=number,
+        default=c.wind_height,
+        metavar="H",
+        help=f"height of --wind with --wind-profile log [m] (default {c.wind_height:g})",
+    )
+    g.add_argument(
+        "--roughness",
+        type=number,
+        default=c.roughness,
+        metavar="Z0",
+        help=f"roughness length z0 of the log profile [m] (default {c.roughness:g}: short grass)",
+    )
+
+
+def wind_profile_from_args(args) -> dict:
+    """The wind-profile flags as :class:`~discus_jax.variables.Conditions` keywords."""
+    return {
+        "wind_profile": str(args.wind_profile),
+        "wind_height": float(args.wind_height),
+        "roughness": float(args.roughness),
+    }

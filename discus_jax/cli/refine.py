@@ -150,6 +150,9 @@ def _settings(args, cfg, cond, model, integ, n_fresh) -> dict:
             "wind": list(cond.wind),
             "sector_deg": cond.sector_deg,
             "i_l": _num(cond.i_l),
+            "wind_profile": cond.wind_profile,
+            "wind_height": cond.wind_height,
+            "roughness": cond.roughness,
         },
         "aero": {"table": str(model.table.source), "interp": args.interp, "enabled": not args.no_aero},
     }

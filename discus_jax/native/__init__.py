@@ -97,14 +97,18 @@ def native_available(dtype=jnp.float32) -> bool:
     return unavailable_reason(dtype) is None
 
 
-def unsupported_reason(aero: _aero.AeroModel, *, solver: Solver | None = None, dtype=jnp.float32):
+def unsupported_reason(
+    aero: _aero.AeroModel, *, solver: Solver | None = None, dtype=jnp.float32, conditions: Conditions | None = None
+):
     """None if the native kernel integrates this configuration, else why not (a string).
 
     It integrates :class:`~discus_jax.solvers.InertialLawsonRK4` with any fixed step or
     step rule, and any aerodynamic model whose prepared curve is a node table over AoA
     (linear, or with the spline's second derivatives), with or without stall hysteresis,
-    or vacuum.
+    or vacuum, under a constant wind (``conditions``, when given: not the log profile).
     """
+    if conditions is not None and conditions.wind_profile != "constant":
+        return f"wind profile {conditions.wind_profile!r}: the native kernel blows a constant wind"
     solver = DEFAULT_SOLVER if solver is None else solver
     if not isinstance(solver, InertialLawsonRK4):
         return f"solver {solver!r}: the native kernel integrates InertialLawsonRK4 only"
@@ -122,7 +126,9 @@ def unsupported_reason(aero: _aero.AeroModel, *, solver: Solver | None = None, d
     return None
 
 
-def resolve_backend(backend: str, aero: _aero.AeroModel, *, solver: Solver | None = None, dtype=jnp.float32):
+def resolve_backend(
+    backend: str, aero: _aero.AeroModel, *, solver: Solver | None = None, dtype=jnp.float32, conditions=None
+):
     """``"xla"`` or ``"native"`` for the requested ``backend`` (:data:`BACKENDS`).
 
     ``"native"`` raises :class:`NativeUnavailable` (or ``ValueError`` for a configuration
@@ -133,7 +139,7 @@ def resolve_backend(backend: str, aero: _aero.AeroModel, *, solver: Solver | Non
         raise ValueError(f"backend = {backend!r}: valid values are {', '.join(map(repr, BACKENDS))}")
     if backend == "xla":
         return "xla"
-    why = unsupported_reason(aero, solver=solver, dtype=dtype)
+    why = unsupported_reason(aero, solver=solver, dtype=dtype, conditions=conditions)
     if backend == "native":
         if why:
             raise ValueError(f"backend 'native': {why}")
@@ -312,7 +318,7 @@ def native_flight(
     x = jnp.asarray(x)
     if not jnp.issubdtype(x.dtype, jnp.floating):
         x = x.astype(jnp.result_type(float))
-    why = unsupported_reason(aero, solver=solver, dtype=x.dtype)
+    why = unsupported_reason(aero, solver=solver, dtype=x.dtype, conditions=conditions)
     if why:
         raise ValueError(f"native kernel: {why}")
     assert isinstance(solver, InertialLawsonRK4)  # unsupported_reason refuses any other
@@ -382,7 +388,7 @@ def make_native_simulator(
         aero = default_aero()
     solver = (DEFAULT_SOLVER if solver is None else solver).check()
     check_t_max(t_max)
-    why = unsupported_reason(aero, solver=solver, dtype=dtype)
+    why = unsupported_reason(aero, solver=solver, dtype=dtype, conditions=conditions)
     if why:
         raise ValueError(f"native kernel: {why}")
     build.load(_precision(dtype))

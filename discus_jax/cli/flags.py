@@ -69,6 +69,9 @@ __all__ = [
     "optimizer_from_args",
     "start_distributed",
     "library_error",
+    "add_implement_flag",
+    "apply_implement",
+    "implement_box",
     "add_wind_profile_flags",
     "wind_profile_from_args",
 ]
@@ -149,6 +152,7 @@ def add_design_flags(p: argparse.ArgumentParser, defaults=V.SWEET_SPOT, *, sourc
         )
         p.add_argument("--row", type=whole, default=None, metavar="K", help="row of pareto.csv (0 = first data row)")
     g = p.add_argument_group("design variables (Table 1 units; default: the seed's sweet spot, Table 2)")
+    add_implement_flag(g)
     for var, d in zip(V.VARIABLES, defaults):
         g.add_argument(
             var.flag,
@@ -171,6 +175,7 @@ def design_from_args(args) -> np.ndarray:
     Checked by :func:`~discus_jax.variables.validate_design`; with ``--from``, the design
     flags given explicitly (``args.argv``) replace the file's values.
     """
+    apply_implement(args)
     path, row = getattr(args, "from_file", None), getattr(args, "row", None)
     if path is None:
         if row is not None:
@@ -391,6 +396,7 @@ def aero_from_args(args):
     """Aero flags -> :class:`~discus_jax.aero.AeroModel` (the loader names a bad table's file, line, column)."""
     from .. import aero
 
+    apply_implement(args)
     return aero.default_model(
         method=args.interp,
         hysteresis=bool(args.hysteresis),
@@ -573,10 +579,59 @@ def add_output_flags(p: argparse.ArgumentParser, *, json: str | None = None, plo
         g.add_argument("--out", type=Path, default=None, metavar=out[0], help=out[1])
 
 
-# ----------------------------------------------------------------------------- wind profile
+# ----------------------------------------------------------------------------- implement, wind profile
 #
-# A self-contained addition (issue 24): the wind profile joins the condition flags, whose
-# group calls the function below.
+# Self-contained additions (issue 24): ``--implement`` joins the design flags, the wind
+# profile the condition flags; each existing group calls one function below.
+
+
+def add_implement_flag(g):
+    """``--implement NAME`` (:mod:`discus_jax.implements`): the World Athletics class whose
+    equipment variables and coefficient table the design takes."""
+    from ..implements import ALIASES, IMPLEMENTS
+
+    g.add_argument(
+        "--implement",
+        default=None,
+        choices=(*IMPLEMENTS, *ALIASES),
+        metavar="NAME",
+        help="World Athletics discus class: " + ", ".join(IMPLEMENTS) + " (aliases " + ", ".join(ALIASES) + "); "
+        "sets I_T, m, D_FCA, R_MR, THK, w (flags given explicitly win) and, without --aero-table, the class's "
+        "table (default: women, the seed's 1 kg discus); refine's box follows the class (I_T, m and the sizes)",
+    )
+
+
+def apply_implement(args) -> None:
+    """Put ``--implement``'s equipment into the design flags not given explicitly and its table
+    into an absent ``--aero-table`` (idempotent; no-op without the flag)."""
+    name = getattr(args, "implement", None)
+    if name is None or getattr(args, "_implement_applied", False):
+        return
+    from ..implements import implement, implement_table_path
+
+    imp = implement(name)
+    if getattr(args, "from_file", None) is not None:
+        raise InputError(f"--implement {name} with --from {args.from_file}: the file gives the equipment; give one")
+    given = given_flags(getattr(args, "argv", None))
+    for var_name, value in imp.equipment().items():
+        if V.VARIABLES[V.index(var_name)].flag not in given and hasattr(args, var_name):
+            setattr(args, var_name, float(value))
+    if hasattr(args, "aero_table") and args.aero_table is None and not imp.is_default:
+        args.aero_table = implement_table_path(imp)
+    args._implement_applied = True
+
+
+def implement_box(args):
+    """The refinement box (:class:`discus_jax.refine.Box`) of ``--implement`` (Table 1's GA box without it)."""
+    from .. import refine as R
+
+    name = getattr(args, "implement", None)
+    if name is None:
+        return R.GA_BOX
+    from ..implements import implement
+
+    lo, hi = implement(name).ga_box()
+    return R.Box(lo, hi)
 
 
 def add_wind_profile_flags(g):

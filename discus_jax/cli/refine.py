@@ -161,15 +161,14 @@ def _settings(args, cfg, cond, model, integ, n_fresh) -> dict:
 def run(args) -> int:
     if args.front is not None:
         return _run_polish(args)
-    from .. import refine as R
-
     x0 = F.design_from_args(args)
     cond = F.conditions_from_args(args)
     integ = F.integrator_from_args(args)
     cfg = _config(args)
     n_fresh = _fresh_samples(args)
     fixed = _fixed(args)
-    R.GA_BOX.check(x0, fixed)
+    box = F.implement_box(args)
+    box.check(x0, fixed)
     check_new_folder("--out", Path(args.out))
     model = F.aero_from_args(args)
     with _out_files(args, ("refine.json", "refine.png")) as (outs, (json_out, png_out)):
@@ -203,7 +202,7 @@ def _refine(args, x0, cond, integ, cfg, n_fresh, fixed, model, json_out, png_out
             f"g1 {aux['g1']:7.3f} m  |grad| {aux['grad_norm']:9.3g}{extra}{nl}"
         )
 
-    res = R.refine(x0, cond, model, cfg, fixed=fixed, progress=progress)
+    res = R.refine(x0, cond, model, cfg, fixed=fixed, progress=progress, box=F.implement_box(args))
     say(
         f"in sample: J {res.history.value[0]:.4f} -> {res.history.value[res.best_step]:.4f} m "
         f"(best at step {res.best_step}); {res.trajectories:,} trajectories, {res.wall_s:.1f} s "

@@ -12,11 +12,12 @@ the ground-contact search, so it checks those. Use float64
 from __future__ import annotations
 
 import diffrax
+import jax
 import jax.numpy as jnp
 import optimistix as optx
 
 from .dynamics import body_initial_state, body_rhs
-from .flight import Flight, landing_outputs
+from .flight import Flight, Trajectory, landing_outputs
 from .throw import DEFAULT_T_MAX, default_aero, throw_inputs
 from .variables import Conditions
 
@@ -32,15 +33,20 @@ def reference_flight(
     atol: float = 1e-11,
     t_max: float = DEFAULT_T_MAX,
     max_steps: int = 200_000,
+    ts=None,
 ) -> Flight:
     """Adaptive reference of :func:`discus_jax.simulate` (no hysteresis).
 
     Args:
         x: ``float[14]`` design vector in Table 1 units.
         rtol, atol: diffrax PID controller tolerances.
+        ts: optional ``float[K]`` ascending times [s] at which to save the state (diffrax's
+            dense output of the same solve); a time after ground contact gives ``inf``.
 
     Returns:
-        :class:`~discus_jax.flight.Flight` (max height and trajectory not computed: NaN/None).
+        :class:`~discus_jax.flight.Flight` (max height not computed: NaN). With ``ts`` its
+        ``trajectory`` holds the body-formulation states (``float[K, 13]``, position first)
+        at those times, ``valid`` where the discus has not yet landed; else None.
     """
     if aero is None:
         aero = default_aero()
@@ -64,7 +70,7 @@ def reference_flight(
         y0=y0,
         stepsize_controller=diffrax.PIDController(rtol=rtol, atol=atol),
         event=event,
-        saveat=diffrax.SaveAt(t1=True),
+        saveat=diffrax.SaveAt(t1=True, dense=ts is not None),
         max_steps=max_steps,
     )
     assert sol.ys is not None and sol.ts is not None  # SaveAt(t1=True)
@@ -72,4 +78,10 @@ def reference_flight(
     t1 = sol.ts[-1]
     landed = sol.result == diffrax.RESULTS.event_occurred
     _, alpha0 = rhs(y0, params)
-    return landing_outputs(conditions, landed, y1[0], y1[1], t1, jnp.asarray(jnp.nan, dtype), alpha0)
+    traj = None
+    if ts is not None:
+        tq = jnp.asarray(ts, dtype)
+        valid = tq <= t1
+        ys = jax.vmap(lambda t: sol.evaluate(jnp.minimum(t, t1)))(tq)
+        traj = Trajectory(t=tq, y=jnp.where(valid[:, None], ys, jnp.inf), valid=valid)
+    return landing_outputs(conditions, landed, y1[0], y1[1], t1, jnp.asarray(jnp.nan, dtype), alpha0, traj)

@@ -22,10 +22,16 @@ Flat public API, re-exported from focused modules:
 * :mod:`~discus_jax.optimize` – NSGA-II, ARGA, scalarized CMA-ES; checkpointed runs
 * :mod:`~discus_jax.refine` – gradient refinement through the trajectory (optax)
 * :mod:`~discus_jax.sensitivity` – per-variable gradient, error losses and variance shares
+* :mod:`discus_jax.calibrate` – aerodynamic corrections identified from observed throws (:func:`calibrate`)
+* :mod:`~discus_jax.implements` – the World Athletics discus classes
 * :mod:`~discus_jax.cli` – the ``discus-jax`` command line
 """
 
-from . import refine, sensitivity
+from . import (
+    calibrate,  # the package, callable as calibrate(...) (discus_jax.calibrate.api.calibrate)
+    refine,
+    sensitivity,
+)
 from .aero import (
     INTERPOLANTS,
     RBF,
@@ -41,6 +47,7 @@ from .aero import (
 )
 from .batch import init_distributed, make_batch_simulator, use_cpu_devices
 from .flight import Flight, Trajectory
+from .implements import IMPLEMENTS, implement
 from .native import native_available
 from .objectives import Robustness
 from .optimize.config import AeroSpec, OptimizeConfig
@@ -78,6 +85,7 @@ __all__ = [
     "AUTO_STEP",
     "Blended",
     "BodyRK4",
+    "calibrate",
     "Conditions",
     "default_model",
     "DEFAULT_SOLVER",
@@ -89,6 +97,8 @@ __all__ = [
     "from_si",
     "GA_HIGH",
     "GA_LOW",
+    "implement",
+    "IMPLEMENTS",
     "InertialLawsonRK4",
     "init_distributed",
     "InputError",

@@ -1,5 +1,5 @@
 """The ``discus-jax`` command line: ``simulate``, ``aero``, ``robustness``, ``optimize``, ``sweep``, ``refine``,
-``sensitivity``.
+``sensitivity``, ``calibrate``.
 
 Values at this edge are in Table 1 units (deg, rev/s, kg m^2, kg, mm) and m, m/s,
 kg/m^3. Bad input exits with status 2 and a message naming the flag, the value and
@@ -16,12 +16,12 @@ import argparse
 import sys
 
 from ..variables import InputError
-from . import aero, optimize, refine, robustness, sensitivity, simulate, sweep
+from . import aero, calibrate, optimize, refine, robustness, sensitivity, simulate, sweep
 
 __all__ = ["COMMANDS", "main", "build_parser"]
 
 #: The subcommands, in the order ``--help`` lists them.
-COMMANDS = (simulate, aero, robustness, optimize, sweep, refine, sensitivity)
+COMMANDS = (simulate, aero, robustness, optimize, sweep, refine, sensitivity, calibrate)
 
 
 def build_parser() -> argparse.ArgumentParser:

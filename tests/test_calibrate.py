@@ -229,6 +229,8 @@ def test_calibration_end_to_end(tmp_path, capsys):
     assert json.loads(capsys.readouterr().out)["landed"]
     assert main(["aero", "--aero-table", str(out / "calibrated_table.csv"), "--json"]) == 0
     capsys.readouterr()
+    assert main(["robustness", "--aero-table", str(out / "calibrated_table.csv"), "--mc-samples", "8", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)
     # an existing non-empty folder is refused and left alone
     assert main([*argv]) == 2
     assert "not empty" in capsys.readouterr().err

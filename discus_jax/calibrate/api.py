@@ -21,7 +21,7 @@ import numpy as np
 from .. import aero as _aero
 from .. import variables as V
 from ..step_rule import AUTO_STEP, step_for
-from ..throw import DEFAULT_T_MAX, simulate
+from ..throw import DEFAULT_T_MAX
 from ..variables import Conditions, InputError
 from .correction import COEFFICIENTS, Correction, corrected_table, fine_table
 from .data import Throws, Track, read_throws, read_track
@@ -149,18 +149,18 @@ def _observations(th: Throws, tr: Track) -> Observations:
     return Observations(f(th.x), f(th.speed), f(th.release), f(th.wind), f(th.landing), f(tr.t), f(tr.pos))
 
 
-def _base_flights(th: Throws, cond: Conditions, base: _aero.AeroModel):
-    """Each throw under the base model with the step rule: ``(landed, flight time, step)``."""
+def _steps(th: Throws, cond: Conditions, base: _aero.AeroModel) -> np.ndarray:
+    """Each throw's step-rule step under the base model [s]."""
 
     def one(x, speed, release, wind):
         c = dataclasses.replace(
             cond, speed=speed, release=tuple(release[i] for i in range(3)), wind=tuple(wind[i] for i in range(3))
         )
-        fl = simulate(x, c, base, loop="while", t_max=DEFAULT_T_MAX)
-        return fl.landed, fl.flight_time, step_for(V.to_si(x), c, AUTO_STEP, base)
+        return step_for(V.to_si(x), c, AUTO_STEP, base)
 
-    o = jax.jit(jax.vmap(one))(*(jnp.asarray(a, jnp.float64) for a in (th.x, th.speed, th.release, th.wind)))
-    return tuple(np.asarray(a) for a in o)
+    return np.asarray(
+        jax.jit(jax.vmap(one))(*(jnp.asarray(a, jnp.float64) for a in (th.x, th.speed, th.release, th.wind)))
+    )
 
 
 def calibrate(
@@ -184,15 +184,10 @@ def calibrate(
     s = settings.check(len(th))
     if np.all(np.isnan(th.landing)) and tr.count() == 0:
         raise InputError(f"throws file {th.path}: no observation (no landing_x_m/landing_y_m and no track file)")
-    landed, t_fl, steps = _base_flights(th, conditions, base)
-    for k in np.nonzero(~landed)[0]:
-        raise InputError(
-            f"throws file {th.path}, line {th.lines[k]}, column 'throw': throw {th.ids[k]!r} does not land within "
-            f"{DEFAULT_T_MAX:g} s under the base model (its release cannot be flown); check its design and speed"
-        )
+    steps = _steps(th, conditions, base)
     h = float(np.min(steps)) if s.dt is None else float(s.dt)
-    last = np.nanmax(np.where(np.isfinite(tr.t), tr.t, 0.0)) if tr.t.size else 0.0
-    t_max = float(min(120.0, max(1.3 * t_fl.max(), last) + 0.5))
+    last = float(np.nanmax(np.where(np.isfinite(tr.t), tr.t, 0.0))) if tr.t.size else 0.0
+    t_max = float(min(120.0, max(DEFAULT_T_MAX, last + 1.0)))  # the scan skips the steps after landing
     fine = fine_table(base.table)
     fine_base = dataclasses.replace(base, table=fine)
     nuis = tuple((V.index(n), float(sd)) for n, sd in s.nuisance)
@@ -208,7 +203,13 @@ def calibrate(
         s.sigma_track,
     )
     obs = _observations(th, tr)
-    visited = aoa_range(pb0, obs)
+    base_pred = predictor(pb0)(np.zeros(pb0.corr.size), np.zeros((len(th), len(nuis))), obs)
+    for k in np.nonzero(~base_pred[2])[0]:
+        raise InputError(
+            f"throws file {th.path}, line {th.lines[k]}, column 'throw': throw {th.ids[k]!r} does not land within "
+            f"{t_max:g} s under the base model (its release cannot be flown); check its design and speed"
+        )
+    visited = aoa_range(pb0, obs, base_pred)
     if s.aoa_support is None:
         lo, hi = visited
         m = max(5.0, 0.1 * (hi - lo))
@@ -227,13 +228,8 @@ def calibrate(
     mask, sets = split(len(th), s)
     n = len(th)
     zero_nu = np.zeros((n, len(nuis)))
-    pred = predictor(pb)
-    before = pred(np.zeros(pb.corr.size), zero_nu, obs)
-    if not np.all(before[2]):
-        k = int(np.nonzero(~before[2])[0][0])
-        raise InputError(
-            f"throws file {th.path}, line {th.lines[k]}, column 'throw': throw {th.ids[k]!r} does not land at the fixed step {h * 1e3:g} ms"
-        )
+    pred = predictor(pb)  # the same compiled program as pb0's (the support is an argument)
+    before = base_pred
     t_fit = time.perf_counter()
     say(f"[{t_fit - t0:.0f} s] base flights done; fitting {int(mask.sum())} throws")
     f_final = fit(pb, obs, mask.astype(float), max_steps=s.max_steps)

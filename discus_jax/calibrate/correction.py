@@ -91,9 +91,11 @@ class Correction:
         """``float[P]`` the prior σ of every θ (coefficient-major)."""
         return np.repeat(np.asarray(self.prior_sd, float), self.n_basis)
 
-    def delta(self, theta, aoa, xp=jnp):
-        """``float[A, 3]`` ΔC (CD, CL, CM; 0 where not corrected) at ``aoa: float[A]`` for ``theta: float[P]``."""
-        b = bspline_basis(aoa, self.lo, self.hi, self.n_basis, xp)  # [A, K]
+    def delta(self, theta, aoa, xp=jnp, support=None):
+        """``float[A, 3]`` ΔC (CD, CL, CM; 0 where not corrected) at ``aoa: float[A]`` for ``theta: float[P]``
+        (``support``: ``(lo, hi)`` replacing the attributes, traceable)."""
+        lo, hi = (self.lo, self.hi) if support is None else (support[0], support[1])
+        b = bspline_basis(aoa, lo, hi, self.n_basis, xp)  # [A, K]
         th = xp.reshape(xp.asarray(theta), (len(self.coefficients), self.n_basis))
         cols = []
         for c in COEFFICIENTS:
@@ -139,18 +141,20 @@ def fine_table(base: _aero.AeroTable, step_deg: float = 1.0) -> _aero.AeroTable:
     return _aero.table_from_curves(base.geometry, fine, coeffs, signed=base.signed, source=base.source)
 
 
-def corrected_table(fine: _aero.AeroTable, corr: Correction, theta, xp=jnp) -> _aero.AeroTable:
+def corrected_table(fine: _aero.AeroTable, corr: Correction, theta, xp=jnp, support=None) -> _aero.AeroTable:
     """``fine`` (from :func:`fine_table`) plus ΔC(θ) at its nodes; traceable in ``theta``
     (``xp=np`` for a concrete table to write). Rows (``cases``) keep the base values
     (they serve only eq 16, which calibration does not use)."""
     a = np.abs(fine.aoa_deg) if not fine.signed else fine.aoa_deg
-    d = corr.delta(theta, xp.asarray(a), xp)
+    d = corr.delta(theta, xp.asarray(a), xp, support)
     coeffs = xp.asarray(fine.coeffs) + d[None]
     if xp is np:
         return _aero.table_from_curves(fine.geometry, fine.aoa_deg, coeffs, signed=fine.signed, source="calibrated")
     return dataclasses.replace(fine, coeffs=coeffs)
 
 
-def corrected_model(base: _aero.AeroModel, fine: _aero.AeroTable, corr: Correction, theta) -> _aero.AeroModel:
+def corrected_model(
+    base: _aero.AeroModel, fine: _aero.AeroTable, corr: Correction, theta, support=None
+) -> _aero.AeroModel:
     """The :class:`~discus_jax.aero.AeroModel` of ``base`` with the corrected table (traceable)."""
-    return dataclasses.replace(base, table=corrected_table(fine, corr, theta))
+    return dataclasses.replace(base, table=corrected_table(fine, corr, theta, jnp, support))

@@ -41,6 +41,7 @@ directions with ``λ < 2`` (the data add less than the prior; the posterior sd i
 from __future__ import annotations
 
 import dataclasses
+import functools
 from typing import NamedTuple
 
 import jax
@@ -110,10 +111,11 @@ class Observations(NamedTuple):
     pos: jax.Array  # [N, M, 3]
 
 
-def _one(pb: Problem, theta, nu, x, speed, release, wind, t_obs):
+def _one(pb: Problem, support, theta, nu, x, speed, release, wind, t_obs):
     """One throw: ``(landing float[2], tracked positions float[M, 3], landed, flight time,
-    AoA along the recorded flight float[S] [deg], valid bool[S])``."""
-    model = corrected_model(pb.base, pb.fine, pb.corr, theta)
+    AoA along the recorded flight float[S] [deg], valid bool[S])``; ``support``: the correction's
+    ``(lo, hi)``, an argument so that one compiled program serves every support."""
+    model = corrected_model(pb.base, pb.fine, pb.corr, theta, support)
     for j, (i, _) in enumerate(pb.nuisance):
         x = x.at[i].add(nu[j])
     cond = dataclasses.replace(
@@ -145,26 +147,45 @@ def _one(pb: Problem, theta, nu, x, speed, release, wind, t_obs):
     return land, track, fl.landed, fl.flight_time, jnp.degrees(jnp.arctan2(wn, hp)), traj.valid
 
 
-def predict(pb: Problem, theta, nu, obs: Observations):
+def predict(pb: Problem, theta, nu, obs: Observations, support=None):
     """All throws at ``theta: float[P]`` and ``nu: float[N, Q]`` (Table 1 units): ``(landing float[N, 2],
     track float[N, M, 3], landed bool[N], flight time float[N], AoA float[N, S], valid bool[N, S])``."""
-    return jax.lax.map(lambda a: _one(pb, theta, *a), (nu, obs.x, obs.speed, obs.release, obs.wind, obs.t))
+    sup = jnp.asarray([pb.corr.lo, pb.corr.hi]) if support is None else support
+    return jax.lax.map(lambda a: _one(pb, sup, theta, *a), (nu, obs.x, obs.speed, obs.release, obs.wind, obs.t))
 
+
+def _static(pb: Problem) -> Problem:
+    """``pb`` without its correction's support (an argument of the compiled programs): the cache key."""
+    return pb._replace(corr=dataclasses.replace(pb.corr, lo=0.0, hi=0.0))
+
+
+def _support(pb: Problem):
+    return jnp.asarray([pb.corr.lo, pb.corr.hi], jnp.float64)
+
+
+#: Compiler options of the calibration's programs: LLVM's expensive passes cost about a
+#: third of the compile time and nothing measurable at run time here.
+COMPILER_OPTIONS = {"xla_llvm_disable_expensive_passes": True}
 
 _PREDICT: dict = {}
 
 
 def predictor(pb: Problem):
-    """:func:`predict` compiled (cached per problem): ``(theta, nu, obs) -> numpy arrays``."""
-    if pb not in _PREDICT:
-        f = jax.jit(lambda theta, nu, obs: predict(pb, theta, nu, obs))
-        _PREDICT[pb] = lambda theta, nu, obs: tuple(np.asarray(a) for a in f(jnp.asarray(theta), jnp.asarray(nu), obs))
-    return _PREDICT[pb]
+    """:func:`predict` compiled (cached per problem, whatever its support): ``(theta, nu, obs) -> numpy arrays``."""
+    key = _static(pb)
+    if key not in _PREDICT:
+        f = jax.jit(lambda theta, nu, obs, sup: predict(key, theta, nu, obs, sup), compiler_options=COMPILER_OPTIONS)
+        _PREDICT[key] = f
+    f = _PREDICT[key]
+    sup = _support(pb)
+    return lambda theta, nu, obs: tuple(np.asarray(a) for a in f(jnp.asarray(theta), jnp.asarray(nu), obs, sup))
 
 
-def aoa_range(pb: Problem, obs: Observations) -> tuple[float, float]:
-    """``(min, max)`` of the AoA [deg] the base flights visit (|AoA| for a symmetric table)."""
-    out = predictor(pb)(np.zeros(pb.corr.size), np.zeros((obs.x.shape[0], pb.n_nuisance)), obs)
+def aoa_range(pb: Problem, obs: Observations, out=None) -> tuple[float, float]:
+    """``(min, max)`` of the AoA [deg] the base flights visit (|AoA| for a symmetric table); ``out``:
+    their :func:`predictor` output, if already flown."""
+    if out is None:
+        out = predictor(pb)(np.zeros(pb.corr.size), np.zeros((obs.x.shape[0], pb.n_nuisance)), obs)
     a = out[4][out[5]]
     if not pb.fine.signed:
         a = np.abs(a)
@@ -177,10 +198,10 @@ def _scales(pb: Problem):
     return sd_t, sd_n
 
 
-def _resid_one(pb: Problem, u, v, w, x, speed, release, wind, land_obs, t_obs, pos_obs):
+def _resid_one(pb: Problem, support, u, v, w, x, speed, release, wind, land_obs, t_obs, pos_obs):
     """Whitened residuals of one throw, ``float[2 + 3M]`` (0 where not observed or ``w = 0``)."""
     sd_t, sd_n = _scales(pb)
-    land, track = _one(pb, u * sd_t, v * sd_n, x, speed, release, wind, t_obs)[:2]
+    land, track = _one(pb, support, u * sd_t, v * sd_n, x, speed, release, wind, t_obs)[:2]
     rl = jnp.where(jnp.isfinite(land_obs), land - jnp.where(jnp.isfinite(land_obs), land_obs, 0.0), 0.0)
     rt = jnp.where(jnp.isfinite(pos_obs), track - jnp.where(jnp.isfinite(pos_obs), pos_obs, 0.0), 0.0)
     return w * jnp.concatenate([rl / pb.sigma_landing, jnp.ravel(rt) / pb.sigma_track])
@@ -194,14 +215,15 @@ def jacobian(pb: Problem):
     J_v float[N, R, Q])`` (numpy): :func:`jax.jacfwd` of each throw's whitened residuals with respect
     to ``(u, v_i)``, mapped over the throws. The one heavy program of a calibration: every LM step,
     the posterior and every fold run it."""
-    if pb not in _JACS:
+    key = _static(pb)
+    if key not in _JACS:
 
-        def one(u, v, *rest):
-            r = _resid_one(pb, u, v, *rest)
-            return r, r
+        @functools.partial(jax.jit, compiler_options=COMPILER_OPTIONS)
+        def jac_all(u, v, w, obs: Observations, sup):
+            def one(u, v, *rest):
+                r = _resid_one(key, sup, u, v, *rest)
+                return r, r
 
-        @jax.jit
-        def jac_all(u, v, w, obs: Observations):
             # lax.map, not vmap: XLA compiles the one-throw program (the vmapped one took over
             # ten times as long to compile), and each throw's tangents are batched anyway
             def throw(args):
@@ -217,12 +239,14 @@ def jacobian(pb: Problem):
 
             return jax.lax.map(throw, (v, w, obs.x, obs.speed, obs.release, obs.wind, obs.landing, obs.t, obs.pos))
 
-        def call(u, v, w, obs):
-            (ju, jv), r = jac_all(jnp.asarray(u), jnp.asarray(v), jnp.asarray(w, obs.x.dtype), obs)
-            return np.asarray(r), np.asarray(ju), np.asarray(jv)
+        _JACS[key] = jac_all
+    jac_all, sup = _JACS[key], _support(pb)
 
-        _JACS[pb] = call
-    return _JACS[pb]
+    def call(u, v, w, obs):
+        (ju, jv), r = jac_all(jnp.asarray(u), jnp.asarray(v), jnp.asarray(w, obs.x.dtype), obs, sup)
+        return np.asarray(r), np.asarray(ju), np.asarray(jv)
+
+    return call
 
 
 def _residual_fn(pb: Problem, obs: Observations):

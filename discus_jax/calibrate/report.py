@@ -1,8 +1,9 @@
 """The outputs of a calibration: ``calibration.json``'s object, ``calibration.png`` and the summary lines.
 
 Errors: a throw's *landing error* is the horizontal distance between the predicted and
-the observed landing point [m]; its *track error* the RMS over its observed coordinates
-of predicted minus observed position [m]. ``before`` is the base model, ``after`` the
+the observed landing point [m]; its *track RMS* the root mean square over its tracked
+points of the distance between predicted and observed position, over the coordinates
+observed (3-D where x, y, z are tracked, horizontal where only x, y are) [m]. ``before`` is the base model, ``after`` the
 calibration (in sample for a calibrating throw), ``held_out`` the fit that did not see the
 throw (``--holdout``: the calibration itself; ``--folds``: the fold's fit).
 """
@@ -36,11 +37,10 @@ def errors(cal: Calibration, pred) -> tuple[np.ndarray, np.ndarray]:
     le = np.hypot(*(land - obs_l).T)
     d = track - obs_t
     ok = np.isfinite(d)
+    points = np.any(ok, axis=-1).sum(1)  # tracked points with at least one coordinate observed
     with np.errstate(invalid="ignore"):
-        te = np.sqrt(
-            np.where(ok, d * d, 0.0).reshape(len(le), -1).sum(1) / np.maximum(ok.reshape(len(le), -1).sum(1), 1)
-        )
-    te[ok.reshape(len(le), -1).sum(1) == 0] = np.nan
+        te = np.sqrt(np.where(ok, d * d, 0.0).reshape(len(le), -1).sum(1) / np.maximum(points, 1))
+    te[points == 0] = np.nan
     return le, te
 
 

@@ -20,14 +20,20 @@ spot perturbed within the Table 1 MC ranges; ``ga``: uniform in the GA box) it m
 * the worst |distance error| of both against the diffrax float64 reference on the first
   ``--n-ref`` releases of each set (cached in ``benchmarks/results/reference_cache.npz``).
 
-On a machine shared with other jobs the figures are noisy (the load average is printed
-and recorded). Writes JSON (default ``benchmarks/results/native_<host>.json``).
+and issue 22's per-step target for the CPU's vector ISA (one thread: <= 70 CPU-ns per
+full-model step on AVX2, <= 40 on AVX-512; the other ISA's is recorded as not measured).
+The CPU model, its vector ISA and the flags the kernel was built with are printed and
+recorded (``benchmarks/machine.py``). On a machine shared with other jobs the figures are
+noisy (the load average is printed and recorded). Writes JSON (default
+``benchmarks/results/native_<vector ISA>.json``: give ``--out`` where another CPU's result has
+that name).
 """
 
 from __future__ import annotations
 
 # Two CPU devices before anything initializes the JAX backend (the XLA side's setting).
-from discus_jax.batch import make_batch_simulator, use_cpu_devices  # noqa: I001
+from discus_jax.batch import XLA, Native, make_batch_simulator  # noqa: I001
+from discus_jax.sharding import use_cpu_devices
 
 N_CPU_DEVICES = 2
 use_cpu_devices(N_CPU_DEVICES)
@@ -35,7 +41,6 @@ use_cpu_devices(N_CPU_DEVICES)
 import argparse  # noqa: E402
 import dataclasses  # noqa: E402
 import os  # noqa: E402
-import platform  # noqa: E402
 import sys  # noqa: E402
 import time  # noqa: E402
 from pathlib import Path  # noqa: E402
@@ -46,7 +51,7 @@ import numpy as np  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import baselines as B  # noqa: E402
-from machine import machine_info, write_json  # noqa: E402
+from machine import machine_info, result_tag, write_json  # noqa: E402
 
 from discus_jax import aero  # noqa: E402
 from discus_jax.native import build, default_threads, native_flight  # noqa: E402
@@ -54,6 +59,8 @@ from discus_jax.native import build, default_threads, native_flight  # noqa: E40
 HERE = Path(__file__).resolve().parent
 REF_CACHE = HERE / "results" / "reference_cache.npz"
 TARGETS = {"sweet_traj_per_s": 150_000, "ga_traj_per_s": 20_000, "tol_m": 0.01}
+#: issue 22: CPU-ns per full-model step with one thread, by the CPU's vector ISA
+CPU_NS_TARGETS = {"avx2": 70.0, "avx512f": 40.0}
 
 
 def best_time(fn, X, reps):
@@ -88,8 +95,10 @@ def main(argv=None):
     threads = a.threads or default_threads()
     cores = min(threads, os.cpu_count() or 1)
     print(f"load average {os.getloadavg()}, {os.cpu_count()} cores, native threads {threads}")
+    info = machine_info()
     _, flags = build.load("float32")
-    print(f"native kernel built with: {' '.join(flags)}")
+    print(f"CPU {info['cpu_model']} {info['cpu_id']}, vector ISA {info['vector_isa']}")
+    print(f"native kernel built with: {' '.join(flags)} ({info['native_kernel'].get('compiler')})")
     model = aero.default_model()
     vac = dataclasses.replace(model, enabled=False)
     hyst = aero.default_model(hysteresis=True)
@@ -106,7 +115,7 @@ def main(argv=None):
             steps = native_flight(jnp.asarray(X, jnp.float32), aero=m, threads=threads, with_steps=True)[1]
             n_steps = int(np.sum(np.asarray(steps, np.int64)))
             for backend in backends:
-                sim = make_batch_simulator(aero=m, backend=backend, dtype=jnp.float32)
+                sim = make_batch_simulator(aero=m, backend=Native(threads=threads) if backend == "native" else XLA())
                 (t, cpu), fl = best_time(sim, X, a.reps)
                 used = cores if backend == "native" else N_CPU_DEVICES
                 r = {
@@ -140,20 +149,31 @@ def main(argv=None):
             f"hysteresis/full per step (CPU) {row['native_hysteresis_over_full']:.2f}x"
         )
         rows[name] = row
+    worst_ns = max(r["native_full"]["cpu_ns_per_step"] for r in rows.values())
+    ns_targets = {}
+    for isa, limit in CPU_NS_TARGETS.items():
+        if info["vector_isa"] == isa and threads == 1:
+            ns_targets[isa] = {"limit": limit, "measured": worst_ns, "met": worst_ns <= limit}
+            print(f"target {isa}: <= {limit:.0f} CPU-ns per full-model step: {worst_ns:.1f} (worst set)")
+        else:
+            why = "--threads 1 only" if info["vector_isa"] == isa else f"this CPU's vector ISA is {info['vector_isa']}"
+            ns_targets[isa] = {"limit": limit, "measured": None, "note": f"not measured ({why})"}
+            print(f"target {isa}: <= {limit:.0f} CPU-ns per full-model step: not measured ({why})")
     print(
         f"targets: sweet {TARGETS['sweet_traj_per_s']:,} traj/s (native {rows['sweet']['native_full']['traj_per_s']:,.0f}), "
         f"GA {TARGETS['ga_traj_per_s']:,} traj/s (native {rows['ga']['native_full']['traj_per_s']:,.0f}), "
         f"<= {TARGETS['tol_m'] * 100:.0f} cm"
     )
-    out = a.out or HERE / "results" / f"native_{platform.node() or 'host'}.json"
+    out = a.out or HERE / "results" / f"native_{result_tag()}.json"
     write_json(
         out,
         {
-            "machine": machine_info(),
+            "machine": info,
             "load_average": os.getloadavg(),
             "threads": threads,
             "flags": list(flags),
             "targets": TARGETS,
+            "cpu_ns_targets": ns_targets,
             "sets": rows,
         },
     )

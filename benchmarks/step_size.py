@@ -1,6 +1,6 @@
 """Accuracy and throughput against the RK4 step, per formulation and release set.
 
-    python benchmarks/step_size.py [--n-ref 100] [--batch 4096] [--out benchmarks/results/step_size_<host>.json]
+    python benchmarks/step_size.py [--n-ref 100] [--batch 4096] [--out benchmarks/results/step_size_<vector ISA>.json]
 
 For each release set (``sweet``: Table 2's design perturbed within the Table 1 MC
 ranges, the optimizer's late-run load; ``ga``: uniform in the GA box) it computes
@@ -15,22 +15,19 @@ from __future__ import annotations
 import argparse
 import os
 import platform
-import sys
 import time
 from pathlib import Path
 
-from discus_jax.batch import use_cpu_devices
+from discus_jax.sharding import use_cpu_devices
 
 use_cpu_devices(2)
 
 import jax  # noqa: E402
 import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
+from machine import machine_info, result_tag, write_json  # noqa: E402
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from machine import machine_info, write_json  # noqa: E402
-
-from discus_jax.batch import make_batch_simulator  # noqa: E402
+from discus_jax.batch import XLA, make_batch_simulator  # noqa: E402
 from discus_jax.reference import reference_flight  # noqa: E402
 from discus_jax.solvers import BodyRK4, InertialLawsonRK4  # noqa: E402
 from discus_jax.variables import GA_HIGH, GA_LOW, MC_HALF_WIDTH, SWEET_SPOT  # noqa: E402
@@ -58,7 +55,7 @@ def main():
     ap.add_argument("--batch", type=int, default=4096)
     ap.add_argument("--out", type=Path, default=None)
     args = ap.parse_args()
-    out = args.out or Path(__file__).parent / "results" / f"step_size_{platform.node()}.json"
+    out = args.out or Path(__file__).parent / "results" / f"step_size_{result_tag()}.json"
     print(
         f"== {platform.node()} cores {os.cpu_count()} jax {jax.__version__} devices {len(jax.devices())} "
         f"load {tuple(round(v, 2) for v in os.getloadavg())}"
@@ -73,7 +70,7 @@ def main():
         print(f"-- {sname}: reference on {args.n_ref} releases in {time.perf_counter() - t:.1f} s")
         for form, steps in STEPS.items():
             for dt in steps:
-                sim = make_batch_simulator(solver=solver_of(form, dt), dtype=jnp.float32, backend="xla")
+                sim = make_batch_simulator(solver=solver_of(form, dt), backend=XLA())  # float32
                 d = np.asarray(sim(X[: args.n_ref]).distance, dtype=float)
                 err = np.abs(d - ref)
                 jax.block_until_ready(sim(X[: args.batch]).distance)  # compile for the batch shape

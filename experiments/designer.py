@@ -7,7 +7,8 @@ roll 36.29 deg, P 0.024, Q 0.018, R 6.22 rev/s), with the thrower's Monte Carlo 
 Table 1's GA box for the seed's two objectives (F1 = -distance, eq 17; F2, eq 18; g1 > 0, eq 19)
 by NSGA-II with ``robustness.make_robust_evaluator`` at the seed's conditions (26 m/s); the
 evaluator perturbs all 14 variables, so the equipment's manufacturing tolerance is in F2 too.
-Library calls: ``coach.make_problem`` (one helper shared with ``coach.py``).
+Library calls: ``common.SubsetProblem`` (shared with ``coach.py``); the fresh figures by
+``discus_jax.robustness.evaluate``.
 
 Reported:
 
@@ -24,10 +25,11 @@ I_T is "relatively high" and its mass "almost the lowest permissible".
 Usage::
 
     python experiments/designer.py [--pop 200] [--generations 150] [--n 30] [--sweep-points 11]
-                                   [--n-fresh 2048] [--quick] [--out DIR]
+                                   [--n-fresh 2048] [--quick] [--out DIR] [--tables]
 
-writes ``designer.json``, ``front.csv``, ``sweep.csv`` and ``designer.png`` into
-``experiments/results/designer/``.
+writes ``designer.json``, its table ``summary.md``, ``front.csv``, ``sweep.csv`` and ``designer.png``
+into ``experiments/results/designer/``; ``--tables`` writes ``summary.md`` again from the stored
+``designer.json``.
 """
 
 from __future__ import annotations
@@ -35,15 +37,33 @@ from __future__ import annotations
 import argparse
 import csv
 import json
-import sys
 import time
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-import jax  # noqa: E402
-import numpy as np  # noqa: E402
-from coach import fresh, make_problem, nominal  # noqa: E402  (sets up the CPU devices first)
+from discus_jax.sharding import use_cpu_devices
 
+use_cpu_devices()  # one XLA CPU device per core, before JAX starts
+
+import jax  # noqa: E402
+import jax.numpy as jnp  # noqa: E402
+import numpy as np  # noqa: E402
+from common import (  # noqa: E402
+    STEP_RULE_HALVINGS,
+    TABLES_HELP,
+    SubsetProblem,
+    command,
+    earlier,
+    fresh_stats,
+    machine,
+    md_table,
+    pct,
+    pm,
+    stored,
+    table_line,
+    write_markdown,
+)
+
+from discus_jax import pareto  # noqa: E402
 from discus_jax.variables import GA_HIGH, GA_LOW, NAMES, SWEET_SPOT, VARIABLES  # noqa: E402
 
 EQUIP = NAMES[8:]
@@ -51,22 +71,7 @@ SKILL_VALUES = SWEET_SPOT[:8].astype(float)
 SEED = {"distance_m": 78.82, "f2_table2_m": 0.72, "f2_text_m": 0.48, "equipment": dict(zip(EQUIP, SWEET_SPOT[8:]))}
 
 
-def front_mask(F, cv):
-    """Feasible non-dominated rows of ``F[N, 2]`` (both minimized), ``cv[N]`` (0 = feasible)."""
-    F = np.asarray(F, float)
-    feas = np.asarray(cv) <= 0
-    dom = np.all(F[:, None, :] <= F[None, :, :], axis=-1) & np.any(F[:, None, :] < F[None, :, :], axis=-1)
-    dom &= feas[:, None]
-    return feas & ~dom.any(axis=0)
-
-
-def embed(E):
-    """Equipment ``[B, 6]`` + Table 2's skill -> designs ``[B, 14]`` (Table 1 units)."""
-    E = np.asarray(E, float)
-    return np.concatenate([np.tile(SKILL_VALUES, (len(E), 1)), E], axis=1)
-
-
-def sweep(evaluate, pop, points: int, key):
+def sweep(prob: SubsetProblem, points: int):
     """One-at-a-time: each equipment variable over its GA range, the rest at Table 2's values."""
     rows = []
     for j, nm in enumerate(EQUIP):
@@ -74,12 +79,72 @@ def sweep(evaluate, pop, points: int, key):
         vals = np.linspace(GA_LOW[i], GA_HIGH[i], points)
         X = np.tile(SWEET_SPOT.astype(float), (points, 1))
         X[:, i] = vals
-        d, _, ins = nominal(evaluate, X, pop, jax.random.fold_in(key, j))
+        d, _, ins = prob.nominal(X)
         rows += [
             {"variable": nm, "value": float(v), "distance_m": float(dd), "in_sector": bool(s)}
             for v, dd, s in zip(vals, d, ins)
         ]
     return rows
+
+
+def markdown(summary: dict) -> str:
+    """The figures of ``designer.json`` as markdown: per equipment variable the front's spread, its
+    correlations along the front and the one-at-a-time sweep; the sweet spot beside Table 2's equipment."""
+    sc, fr = summary["scale"], summary["front"]
+    rows = []
+    for nm in summary["sweep_order"]:
+        v = fr["per_variable"][nm]
+        i = NAMES.index(nm)
+        fmt = ".5f" if nm == "i_t" else (".4f" if nm == "mass" else ".2f")
+        rows.append(
+            [f"{nm} [{v['unit']}]", f"{GA_LOW[i]:g}-{GA_HIGH[i]:g}", f"{max(v['normalized_min'], 0.0):.2f}-{min(v['normalized_max'], 1.0):.2f}",
+             f"{v['normalized_sd']:.2f}", f"{v['corr_with_distance']:+.2f} / {v['corr_with_f2']:+.2f}",
+             f"{summary['sweep_distance_range'][nm]['range_m']:.2f}", format(v["sweet_spot"], fmt), format(v["table2"], fmt)]
+        )  # fmt: skip
+    fresh = []
+    for what, f in (
+        ("the front's sweet spot", summary["sweet_spot"]["fresh"]),
+        ("Table 2's equipment", summary["table2_fresh"]),
+    ):
+        fresh.append(
+            [what, f"{f['distance_m']:.2f}", pm(f["f2_m"], f["f2_se_m"], ".3f"),
+             pm(f["expected_legal_m"], f["expected_legal_se_m"]), pct(f["foul_fraction"], f.get("foul_fraction_se"))]
+        )  # fmt: skip
+    seed = summary["seed"]
+    fresh.append(["seed's sweet spot (Table 2, equipment and skill optimized)", f"{seed['distance_m']:.2f}",
+                  f"{seed['f2_table2_m']} (Table 2) / {seed['f2_text_m']} (text)", "not given", "not given"])  # fmt: skip
+    (d0, d1), (f0, f1) = fr["distance_range_m"], fr["f2_range_m"]
+    lines = [
+        "The thrower's 8 skill variables fixed at Table 2's release (perturbed by Table 1's MC ranges, as the "
+        "equipment is), the six equipment variables optimized in Table 1's GA box by NSGA-II (population "
+        f"{sc['pop']}, {sc['generations']} generations, n = {sc['n']}, seed {sc['seed']}) at 26 m/s. The front: "
+        f"{fr['size']} designs, {d0:.2f}-{d1:.2f} m, search F2 {f0:.2f}-{f1:.2f} m (n = {sc['n']} estimates). Per "
+        "variable: the front's values normalized to the GA range, their spread, their correlation with distance and "
+        "F2 along the front, and the nominal distance change of a one-at-a-time sweep over the whole GA range (the "
+        "other 13 at Table 2's values).",
+        "",
+        *md_table(
+            [
+                "variable",
+                "GA range",
+                "front, normalized",
+                "front's normalized sd",
+                "corr. with distance / F2",
+                "sweep over the GA range: distance change [m]",
+                "sweet spot",
+                "Table 2",
+            ],
+            rows,
+            "llrrrrrr",
+        ),  # fmt: skip
+        "",
+        f"Re-evaluated on n = {sc['n_fresh']:,} fresh perturbations (± one standard error):",
+        "",
+        *md_table(["design", "distance [m]", "F2, fresh [m]", "expected legal distance, fresh [m]", "fouls"], fresh),
+        "",
+        table_line(summary, "python experiments/designer.py", earlier(summary, STEP_RULE_HALVINGS)),
+    ]
+    return "\n".join(lines)
 
 
 def main(argv=None):
@@ -93,19 +158,24 @@ def main(argv=None):
     p.add_argument("--sweep-points", type=int, default=11)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--quick", action="store_true", help="pop 16, 3 generations, n 4, 64 fresh, 3 sweep points")
+    p.add_argument("--tables", action="store_true", help=TABLES_HELP)
     a = p.parse_args(argv)
+    if a.tables:
+        summary = stored(a.out / "designer.json", "designer.py")
+        print(f"wrote {write_markdown(a.out / 'summary.md', markdown(summary))}")
+        return summary
     if a.quick:
         a.pop, a.generations, a.n, a.n_fresh, a.sweep_points = 16, 3, 4, 64, 3
     if a.pop < 4 or a.pop % 2 or a.generations < 1 or a.n < 2 or a.n_fresh < 2 or a.sweep_points < 2:
         p.error("--pop even >= 4, --generations >= 1, --n >= 2, --n-fresh >= 2, --sweep-points >= 2 needed")
     t0 = time.perf_counter()
-    k_opt, k_fresh, k_sweep = jax.random.split(jax.random.key(a.seed), 3)
-    evaluate, optimize, sweet = make_problem(26.0, a.n, a.pop, GA_LOW[8:], GA_HIGH[8:])
-    E, F, cv = optimize(k_opt, a.generations, embed)
-    feas = front_mask(F, cv)
+    k_opt, k_fresh, _ = jax.random.split(jax.random.key(a.seed), 3)
+    prob = SubsetProblem(26.0, a.n, a.pop, np.arange(8, 14), SWEET_SPOT, GA_LOW[8:], GA_HIGH[8:])
+    E, F, cv = prob.optimize(k_opt, a.generations)
+    feas = np.asarray(pareto.pareto_mask(jnp.asarray(F), jnp.asarray(cv)))  # feasible, non-dominated
     if not feas.any():
         raise SystemExit("no feasible design on the final population")
-    k = sweet(F, cv)
+    k = prob.sweet(F, cv)
     Ef, Ff = E[feas], F[feas]
     lo, hi = GA_LOW[8:], GA_HIGH[8:]
     Z = (Ef - lo) / (hi - lo)
@@ -128,10 +198,10 @@ def main(argv=None):
         }
         for j, nm in enumerate(EQUIP)
     }
-    x_ours = embed(E[k : k + 1])[0]
-    fr_ours = fresh(evaluate, x_ours, a.n_fresh, a.pop, jax.random.fold_in(k_fresh, 0))
-    fr_t2 = fresh(evaluate, SWEET_SPOT.astype(float), a.n_fresh, a.pop, jax.random.fold_in(k_fresh, 1))
-    sw = sweep(evaluate, a.pop, a.sweep_points, k_sweep)
+    x_ours = prob.embed(E[k : k + 1])[0]
+    fr_ours = fresh_stats(x_ours, prob.simulator, jax.random.fold_in(k_fresh, 0), a.n_fresh)
+    fr_t2 = fresh_stats(SWEET_SPOT.astype(float), prob.simulator, jax.random.fold_in(k_fresh, 1), a.n_fresh)
+    sw = sweep(prob, a.sweep_points)
     sweep_range = {}
     for nm in EQUIP:
         d = np.array([r["distance_m"] for r in sw if r["variable"] == nm])
@@ -157,10 +227,13 @@ def main(argv=None):
         "sweep_distance_range": sweep_range,
         "sweep_order": order,
         "seed": SEED,
+        "command": command(__file__, argv),
+        "machine": machine(),
         "wall_time_s": time.perf_counter() - t0,
     }
     a.out.mkdir(parents=True, exist_ok=True)
     (a.out / "designer.json").write_text(json.dumps(summary, indent=2) + "\n")
+    write_markdown(a.out / "summary.md", markdown(summary))
     with open(a.out / "front.csv", "w", newline="") as f:
         w = csv.writer(f)
         w.writerow([*EQUIP, "distance_m", "f2_m"])

@@ -10,19 +10,22 @@ geometries: the sweet spot stalls at 34°, the other two below 29° (seed sectio
 Here the curves are the model table of `aero_data/` (a model anchored to those numbers, not the
 seed's CFD, see `aero_data/README.md`) through the package's coefficient interpolation
 (`aero.default_model`, `aero.prepare`, `aero.coefficients`, all called in
-:func:`coefficient_curves`). The stall angle is the AoA of the maximum CL of the rising branch,
-found on a fine AoA grid (a) with the flown `smooth` interpolant (piecewise linear, so the
-maximum is a table node, 5° apart) and (b) with the `spline` interpolant (C2 through the same
-nodes, so the maximum can fall between nodes). `--hysteresis` adds the falling-AoA branch
+:func:`coefficient_curves`), by default the package's interpolant (`aero.DEFAULT_INTERPOLANT`:
+an RBF blend across geometries, piecewise linear in AoA; `--method` names another of
+`aero.INTERPOLANTS`). The stall angle is the AoA of the maximum CL of the rising branch, found on
+a fine AoA grid (a) with that interpolant (piecewise linear in AoA, so the maximum is a table
+node, 5° apart) and (b) with the `spline` interpolant (the default blend, C2 in AoA through the
+same nodes, so the maximum can fall between nodes). `--hysteresis` adds the falling-AoA branch
 (`aero_data/seo2014_model_falling.csv`), which the flight model uses while the flow is separated
 (from the stall until AoA falls below 25°).
 
 Usage::
 
-    python experiments/fig4_fig9_coefficients.py [--hysteresis] [--quick] [--out DIR]
+    python experiments/fig4_fig9_coefficients.py [--method NAME] [--hysteresis] [--quick] [--out DIR] [--tables]
 
-writes ``fig4_coefficients.png``, ``fig9_cl_geometries.png``, ``coefficients.csv`` (every 0.5°) and
-``summary.json`` into ``experiments/results/fig4_fig9_coefficients/`` (or DIR).
+writes ``fig4_coefficients.png``, ``fig9_cl_geometries.png``, ``coefficients.csv`` (every 0.5°),
+``summary.json`` and its table ``summary.md`` into ``experiments/results/fig4_fig9_coefficients/``
+(or DIR); ``--tables`` writes ``summary.md`` again from the stored ``summary.json``.
 """
 
 from __future__ import annotations
@@ -36,16 +39,18 @@ from pathlib import Path
 import jax
 import jax.numpy as jnp
 import numpy as np
+from common import TABLES_HELP, command, machine, md_table, stored, table_line, write_markdown
 
 from discus_jax import aero
 from discus_jax.variables import design, to_si
 
 
-def coefficient_curves(geometry_mm, aoa_deg, *, method: str = "smooth", hysteresis: bool = False):
+def coefficient_curves(geometry_mm, aoa_deg, *, method=None, hysteresis: bool = False):
     """CD, CL, CM of one discus geometry on an AoA grid, through the package's public aero API.
 
     **Arguments:** `geometry_mm`: (D_FCA, R_MR, THK, w) [mm]; `aoa_deg`: `float[A]`;
-    `method`: interpolant; `hysteresis`: also the falling (separated-flow) branch.
+    `method`: interpolant (a name of `aero.INTERPOLANTS`; None: the package's default);
+    `hysteresis`: also the falling (separated-flow) branch.
 
     **Returns:** `(rising float[A, 3], falling float[A, 3] | None)`, columns (CD, CL, CM).
     """
@@ -79,22 +84,106 @@ def stall_angle(aoa, cl):
     return float(aoa[int(np.argmax(cl))])
 
 
+def markdown(summary: dict) -> str:
+    """The figures of ``summary.json`` as markdown: the 25° anchors of Fig. 4, the stall angles of
+    Fig. 9 and, with ``--hysteresis``, where the two branches differ (the seed's values beside ours)."""
+    seed, ours = summary["seed"], summary["ours"]
+    # a summary stored by the script's first version names the flown interpolant "smooth" (the Shepard blend)
+    stored_method = summary.get("method", "smooth")
+    method = {"smooth": "shepard"}.get(stored_method, stored_method)  # "smooth" is the Shepard blend's older name
+    anchors = [
+        [k.upper(), f"{ours['anchor_reference_25deg'][k]:.3f}", f"{seed['anchor_fine_mesh'][k]:.2f}",
+         f"{seed['anchor_coarse_mesh'][k]:.2f}"]
+        for k in ("cd", "cl", "cm")
+    ]  # fmt: skip
+    stall = []
+    for name in ("minimum", "maximum", "sweet_spot", "reference"):
+        st = ours["stall"][name]
+        node = st.get("node_deg", st.get("smooth_node_deg"))
+        cl_max = st.get("cl_max", st.get("cl_max_smooth"))
+        geo = ", ".join(f"{v:g}" for v in summary["geometries_mm"][name])
+        stall.append(
+            [f"{name.replace('_', ' ')} ({geo})", f"{node:.1f}", f"{st['spline_deg']:.2f}", f"{cl_max:.3f}",
+             str(seed["stall_deg"].get(name, "not given"))]
+        )  # fmt: skip
+    lines = [
+        f"Reference discus (D_FCA, R_MR, THK, w) = {', '.join(f'{v:g}' for v in summary['geometries_mm']['reference'])} "
+        f"mm at AoA {seed['anchor_aoa_deg']:g}°, rising branch, `{method}` interpolant:",
+        "",
+        *md_table(["Fig. 4, coefficient at 25°", "ours", "seed, fine mesh", "seed, coarse mesh"], anchors),
+        "",
+        *md_table(
+            [
+                "Fig. 9, geometry (D_FCA, R_MR, THK, w) [mm]",
+                f"stall angle, `{method}` [deg]",
+                "stall angle, `spline` [deg]",
+                f"max CL, `{method}`",
+                "seed's stall angle [deg]",
+            ],
+            stall,
+        ),  # fmt: skip
+        "",
+        f"Stall angle: the AoA of the maximum CL of the rising branch on a {summary['aoa_step_deg']:g}° grid; "
+        f"`{method}` is piecewise linear in the AoA (its maximum is a table node, 5° apart), `spline` is C2 "
+        "through the same nodes.",
+    ]
+    h = ours.get("hysteresis")
+    if h:
+        lo, hi = h["cl_cm_branches_differ_deg"] or (None, None)
+        rise, fall = h["cl_at_30_rising_falling"]
+        lines += [
+            "",
+            *md_table(
+                ["hysteresis (reference discus)", "ours", "seed (EFD, Fig. 4)"],
+                [
+                    [
+                        "AoA where the CL and CM branches differ [deg]",
+                        f"{lo:.2f}-{hi:.2f}" if lo is not None else "none",
+                        "hysteresis in CL and CM",
+                    ],
+                    ["CL at 30°, rising / falling", f"{rise:.3f} / {fall:.3f}", "not given"],
+                    ["largest difference of CD between the branches", f"{h['cd_max_abs_difference']:.2g}", "none"],
+                ],
+            ),  # fmt: skip
+        ]
+    cmd = "python experiments/fig4_fig9_coefficients.py" + (" --hysteresis" if h else "")
+    note = None
+    if stored_method == "smooth":
+        note = (
+            "made with an earlier version of the script, which drew the piecewise-linear curves with the Shepard "
+            "blend across geometries (then named `smooth`; the default is now `rbf`)"
+        )
+    lines += ["", table_line(summary, cmd, note)]
+    return "\n".join(lines)
+
+
 def main(argv=None):
     here = Path(__file__).resolve().parent
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--out", type=Path, default=here / "results" / "fig4_fig9_coefficients")
+    p.add_argument(
+        "--method",
+        default=aero.interpolant_name(aero.DEFAULT_INTERPOLANT),
+        choices=aero.METHODS,
+        help="interpolant of the curves (default: the package's, aero.DEFAULT_INTERPOLANT)",
+    )
     p.add_argument("--hysteresis", action="store_true", help="draw the falling-AoA branch too")
     p.add_argument("--quick", action="store_true", help="coarse AoA grid (1 deg) for a smoke run")
+    p.add_argument("--tables", action="store_true", help=TABLES_HELP)
     a = p.parse_args(argv)
+    if a.tables:
+        summary = stored(a.out / "summary.json", "fig4_fig9_coefficients.py")
+        print(f"wrote {write_markdown(a.out / 'summary.md', markdown(summary))}")
+        return summary
     t0 = time.perf_counter()
     step = 1.0 if a.quick else 0.05
     aoa = np.round(np.arange(0.0, 90.0 + step / 2, step), 6)
     curves, spline_cl, nodes = {}, {}, {}
     node_aoa = np.arange(0.0, 90.1, 5.0)
     for name, geo in GEOMETRIES.items():
-        curves[name] = coefficient_curves(geo, aoa, hysteresis=a.hysteresis)
+        curves[name] = coefficient_curves(geo, aoa, method=a.method, hysteresis=a.hysteresis)
         spline_cl[name] = coefficient_curves(geo, aoa, method="spline")[0][:, 1]
-        nodes[name] = coefficient_curves(geo, node_aoa)[0]
+        nodes[name] = coefficient_curves(geo, node_aoa, method=a.method)[0]
 
     # --- numbers
     i25 = int(np.argmin(np.abs(aoa - 25.0)))
@@ -104,9 +193,9 @@ def main(argv=None):
     for name in GEOMETRIES:
         rise = curves[name][0]
         stall[name] = {
-            "smooth_node_deg": stall_angle(aoa, rise[:, 1]),
+            "node_deg": stall_angle(aoa, rise[:, 1]),
             "spline_deg": stall_angle(aoa, spline_cl[name]),
-            "cl_max_smooth": float(rise[:, 1].max()),
+            "cl_max": float(rise[:, 1].max()),
         }
     hyst = None
     if a.hysteresis:
@@ -140,14 +229,20 @@ def main(argv=None):
         "ours": {"anchor_reference_25deg": anchors, "stall": stall, "hysteresis": hyst},
         "geometries_mm": GEOMETRIES,
         "table": "aero_data/seo2014_model.csv (a model anchored to the seed, not its CFD)",
+        "method": a.method,
         "aoa_step_deg": step,
-        "stall_definition": "AoA of max CL of the rising branch: smooth (flown, piecewise linear: a 5-deg table "
-        "node) and spline (C2 through the same nodes)",
+        "stall_definition": f"AoA of max CL of the rising branch: node_deg with the {a.method} interpolant "
+        "(piecewise linear in AoA: a 5-deg table node) and spline_deg with the spline one (C2 through the same nodes)",
+        "command": command(__file__, argv),
+        "machine": machine(),
         "wall_time_s": time.perf_counter() - t0,
     }
     (a.out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
-    _plot_fig4(a.out / "fig4_coefficients.png", aoa, curves["reference"], nodes["reference"], node_aoa, anchors)
-    _plot_fig9(a.out / "fig9_cl_geometries.png", aoa, curves, spline_cl, stall)
+    write_markdown(a.out / "summary.md", markdown(summary))
+    _plot_fig4(
+        a.out / "fig4_coefficients.png", aoa, curves["reference"], nodes["reference"], node_aoa, anchors, a.method
+    )
+    _plot_fig9(a.out / "fig9_cl_geometries.png", aoa, curves, spline_cl, stall, a.method)
 
     # --- report
     print("Fig. 4, reference discus (50, 6.15, 37, 181.5 mm) at AoA 25 deg:   ours   seed (fine / coarse mesh)")
@@ -155,13 +250,13 @@ def main(argv=None):
         print(
             f"  {k.upper()}  {anchors[k]:6.3f}   {SEED['anchor_fine_mesh'][k]:.2f} / {SEED['anchor_coarse_mesh'][k]:.2f}"
         )
-    print("Fig. 9, stall angle (max CL) [deg]:          smooth node  spline   CL_max   seed")
+    print(f"Fig. 9, stall angle (max CL) [deg]:  {a.method + ' node':>19}  spline   CL_max   seed")
     for name in ("minimum", "maximum", "sweet_spot", "reference"):
         s = stall[name]
         seed = SEED["stall_deg"].get(name, "29-30 (PIV13)")
         print(
-            f"  {name:<11} {GEOMETRIES[name]}  {s['smooth_node_deg']:6.1f}  {s['spline_deg']:7.2f}"
-            f"  {s['cl_max_smooth']:6.3f}   {seed}"
+            f"  {name:<11} {GEOMETRIES[name]}  {s['node_deg']:6.1f}  {s['spline_deg']:7.2f}"
+            f"  {s['cl_max']:6.3f}   {seed}"
         )
     if hyst:
         print(
@@ -173,7 +268,7 @@ def main(argv=None):
     return summary
 
 
-def _plot_fig4(path, aoa, ref_curves, nodes, node_aoa, anchors):
+def _plot_fig4(path, aoa, ref_curves, nodes, node_aoa, anchors, method):
     import matplotlib
 
     matplotlib.use("Agg")
@@ -184,7 +279,7 @@ def _plot_fig4(path, aoa, ref_curves, nodes, node_aoa, anchors):
     labels = ("$C_D$", "$C_L$", "$C_M$")
     keys = ("cd", "cl", "cm")
     for j, ax in enumerate(axes):
-        ax.plot(aoa, rising[:, j], "C0-", lw=1.6, label="rising AoA (default, CFD-like)")
+        ax.plot(aoa, rising[:, j], "C0-", lw=1.6, label=f"rising AoA (CFD-like), {method}")
         ax.plot(node_aoa, nodes[:, j], "C0o", ms=3.5, mfc="white", label="table nodes")
         if falling is not None:
             ax.plot(aoa, falling[:, j], "C3--", lw=1.4, label="falling AoA (hysteresis)")
@@ -203,7 +298,7 @@ def _plot_fig4(path, aoa, ref_curves, nodes, node_aoa, anchors):
     plt.close(fig)
 
 
-def _plot_fig9(path, aoa, curves, spline_cl, stall):
+def _plot_fig9(path, aoa, curves, spline_cl, stall, method):
     import matplotlib
 
     matplotlib.use("Agg")
@@ -214,7 +309,7 @@ def _plot_fig9(path, aoa, curves, spline_cl, stall):
     for name, (c, m) in styles.items():
         geo = GEOMETRIES[name]
         cl = curves[name][0][:, 1]
-        lab = f"{name} {geo}: stall {stall[name]['smooth_node_deg']:.0f}° node, {stall[name]['spline_deg']:.1f}° spline"
+        lab = f"{name} {geo}: stall {stall[name]['node_deg']:.0f}° node, {stall[name]['spline_deg']:.1f}° spline"
         ax.plot(aoa, cl, color=c, lw=1.6, label=lab)
         ax.plot(aoa, spline_cl[name], color=c, lw=0.8, ls=":")
         k = int(np.argmax(spline_cl[name]))
@@ -228,7 +323,7 @@ def _plot_fig9(path, aoa, curves, spline_cl, stall):
     ax.set_xlabel("AoA [deg]")
     ax.set_ylabel("$C_L$ (rising AoA)")
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=8, loc="upper right", title="solid: smooth (flown), dotted: spline", title_fontsize=8)
+    ax.legend(fontsize=8, loc="upper right", title=f"solid: {method}, dotted: spline", title_fontsize=8)
     ax.set_title("Fig. 9: lift of the minimum, maximum and sweet-spot geometries (model table)")
     fig.tight_layout()
     fig.savefig(path, dpi=120)

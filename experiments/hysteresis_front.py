@@ -8,25 +8,27 @@ about 25°. ``AeroSpec(hysteresis=True)`` flies the shipped model's falling bran
 when |AoA| rises above the geometry's own stall angle and reattaches below 25°. A throw whose
 |AoA| never exceeds its stall angle flies exactly as without hysteresis.
 
-1. Two runs of :func:`~discus_jax.optimize.runner.run_optimization` (NSGA-II, survivors
+1. Two runs of :func:`~discus_jax.optimization.run_optimization` (NSGA-II, survivors
    resampled, final front re-evaluated with ``--final-samples`` fresh perturbations) that
    differ only in ``aero=AeroSpec(hysteresis=...)``, same seed and scale (the default scale is
    ``headwind.py``'s, so its still-air run folder can be reused as the run without hysteresis).
 2. Every member of both fronts (and of ``--extra-front DIR``, e.g. the larger still-air run of
    ``headwind.py``) is flown in both models: nominal distance; and without hysteresis the max
-   |AoA| over the flight (:func:`front_compare.max_aoa`) against its stall angle. "Stalls" means max |AoA| >
+   |AoA| over the flight (:func:`common.max_aoa`) against its stall angle. "Stalls" means max |AoA| >
    stall angle in the model without hysteresis (the flights are identical up to that
    instant); the distance change (with − without hysteresis) is what the falling branch
    costs that design.
 3. The sweet spots flown in both models at ``--fresh-n`` new perturbations (keys independent
-   of the searches): distance, F2 (eq 18), expected legal distance, fouls.
+   of the searches; :func:`discus_jax.robustness.evaluate`): distance, F2 (eq 18), expected
+   legal distance, fouls.
 
 Usage::
 
     python experiments/hysteresis_front.py [--pop 200 --generations 150 --mc-samples 30]
         [--extra-front experiments/results/headwind/still_seed0] [--quick]
 
-writes ``hysteresis_front.png``, ``members.csv``, ``summary.json``, ``summary.md`` and the run
+``--tables`` writes ``summary.md`` again from the stored ``summary.json``. A run writes
+``hysteresis_front.png``, ``members.csv``, ``summary.json``, its table ``summary.md`` and the run
 folders ``off_seed<S>/``, ``on_seed<S>/`` into ``experiments/results/hysteresis_front/``.
 """
 
@@ -35,51 +37,60 @@ from __future__ import annotations
 import argparse
 import csv
 import json
-import os
-import shutil
 import time
 from pathlib import Path
 
-from discus_jax.batch import use_cpu_devices
+from discus_jax.sharding import use_cpu_devices
 
 N_DEVICES = use_cpu_devices()  # one XLA CPU device per core, before JAX starts
 
 import jax  # noqa: E402
 import numpy as np  # noqa: E402
-from front_compare import (  # noqa: E402
-    FreshEvaluator,
+from common import (  # noqa: E402
+    STEP_RULE_HALVINGS,
+    TABLES_HELP,
+    command,
+    earlier,
+    fresh_stats,
     hypervolume,
+    machine,
     max_aoa,
+    md_table,
+    num,
+    pct,
     plot_fronts,
-    read_front,
-    run_config,
+    pm,
+    run_or_reuse,
     stall_angles,
+    stored,
+    sweet_row,
     sweet_spot_markdown,
+    table_line,
+    write_markdown,
 )
 
+from discus_jax.batch import BACKENDS, make_batch_simulator  # noqa: E402
+from discus_jax.defaults import FINAL_SAMPLES  # noqa: E402
 from discus_jax.native import unsupported_reason  # noqa: E402
-from discus_jax.optimize.config import AeroSpec  # noqa: E402
-from discus_jax.optimize.runner import FINAL_BATCH, OptimizeConfig, Optimizer  # noqa: E402
+from discus_jax.optimization import AeroSpec, OptimizeConfig  # noqa: E402
+from discus_jax.optimization.outputs import read_pareto  # noqa: E402
+from discus_jax.optimization.runner import FINAL_BATCH  # noqa: E402
 from discus_jax.variables import NAMES, Conditions, as_dict  # noqa: E402
 
 FRESH_TAG = 0x4757_E2E5  # the sweet spots' fresh perturbations: a key no search uses
 MODELS = ("off", "on")  # hysteresis off / on
 
 
-def sweet_row(front, sweet) -> int:
-    return int(np.argmin(np.abs(front["distance_m"] - sweet["distance_m"])))
-
-
-def fly_members(X, models, evaluators, pad_to: int):
+def fly_members(X, models, sims, size: int, pad_to: int):
     """Per member: nominal distance and in-sector flag in each model, max |AoA| without hysteresis
     (the flights are the same up to the first separation), stall angle.
 
-    The throws go through each model's :class:`front_compare.FreshEvaluator` simulator in batches of
-    its size (one compiled shape per model)."""
+    The throws go through each model's batch simulator in batches of ``size`` rows (the fresh
+    evaluations' 1 + n: one compiled shape per model)."""
     X = np.asarray(X, np.float32)
     out = {"stall_deg": stall_angles(X)}
     for m in models:
-        sim, size = evaluators[m].sim, 1 + evaluators[m].n
+        sim = sims[m]
         d, ins = [], []
         for i in range(0, len(X), size):
             b = X[i : i + size]
@@ -95,6 +106,87 @@ def fly_members(X, models, evaluators, pad_to: int):
     return out
 
 
+def markdown(summary: dict) -> str:
+    """The figures of ``summary.json`` as markdown: both fronts, which members stall and what the
+    falling branch costs them, and both sweet spots flown in both models (14 variables)."""
+    sc, runs, fronts = summary["scale"], summary["runs"], summary["fronts"]
+    lab = {"off": "without hysteresis", "on": "with hysteresis"}
+    front_rows = []
+    for name, fs in fronts.items():
+        m = name.split("_")[0]
+        r = runs.get(m) if name == f"{m}_seed{sc['seed']}" else None
+        c = fs["distance_change_stalling_m"]
+        other = fs["max_abs_distance_change_not_stalling_m"]
+        front_rows.append(
+            [f"optimized {lab[m]}" if r else name, str(fs["members"]),
+             "–" if r is None else f"{r['longest_throw_m']:.2f}",
+             "–" if r is None else f"{r['hypervolume_fresh']:.2f} ({r['hypervolume_search']:.2f})",
+             str(fs["stalling"]),
+             "–" if c["mean"] is None else f"{c['mean']:+.2f} ({c['min']:+.2f}, {c['max']:+.2f})",
+             num(other, ".4f"),
+             f"{fs['max_aoa_off_deg_range'][0]:.1f}-{fs['max_aoa_off_deg_range'][1]:.1f}",
+             f"{fs['stall_deg_range'][0]:.1f}-{fs['stall_deg_range'][1]:.1f}"]
+        )  # fmt: skip
+    cross = []
+    for m, r in runs.items():
+        sw = r["sweet_spot"]
+        for mm, f in sw["in_both_models"].items():
+            cross.append(
+                [f"optimized {lab[m]}", f"flown {lab[mm]}", f"{f['distance_m']:.2f}", pm(f["f2_m"], f["f2_se_m"], ".3f"),
+                 pm(f["expected_legal_m"], f["expected_legal_se_m"]), pct(f["foul_fraction"])]
+            )  # fmt: skip
+    stall = [
+        [f"optimized {lab[m]}", "yes" if r["sweet_spot"]["stalls"] else "no", f"{r['sweet_spot']['max_aoa_deg']:.1f}",
+         f"{r['sweet_spot']['stall_deg']:.1f}"]
+        for m, r in runs.items()
+    ]  # fmt: skip
+    cols = {
+        f"sweet spot optimized {lab[m]}, flown {lab[m]}": {
+            "design": r["sweet_spot"]["design"],
+            "fresh": r["sweet_spot"]["in_both_models"][m],
+        }
+        for m, r in runs.items()
+    }
+    lines = [
+        f"NSGA-II, population {sc['pop']}, {sc['generations']} generations, n = {sc['mc_samples']} perturbations per "
+        f"design, survivors resampled, seed {sc['seed']}; each final front re-estimated on n = {sc['final_samples']:,} "
+        "fresh perturbations per member. Every front member is flown in both models; it stalls when its max |AoA| "
+        "over the flight (without hysteresis) exceeds its geometry's stall angle. Hypervolume reference (distance, "
+        "F2) = (0 m, 5 m).",
+        "",
+        *md_table(
+            [
+                "front",
+                "members",
+                "longest throw [m]",
+                "hypervolume, fresh F2 (search F2)",
+                "members that stall",
+                "their distance change, with − without hysteresis: mean (min, max) [m]",
+                "largest change of the others [m]",
+                "max abs AoA in flight [deg]",
+                "stall angles [deg]",
+            ],
+            front_rows,
+        ),  # fmt: skip
+        "",
+        f"The sweet spots (the library's knee rule on each fresh front) on n = {sc['fresh_n']:,} new perturbations in "
+        "both models, ± one standard error:",
+        "",
+        *md_table(
+            ["sweet spot", "flown", "distance [m]", "F2, fresh [m]", "expected legal distance, fresh [m]", "fouls"],
+            cross,
+            "llrrrr",
+        ),
+        "",
+        *md_table(["sweet spot", "stalls", "max abs AoA in flight [deg]", "stall angle [deg]"], stall),
+        "",
+        *sweet_spot_markdown(cols),
+        "",
+        table_line(summary, "python experiments/hysteresis_front.py", earlier(summary, STEP_RULE_HALVINGS)),
+    ]
+    return "\n".join(lines)
+
+
 def main(argv=None):
     here = Path(__file__).resolve().parent
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
@@ -102,20 +194,24 @@ def main(argv=None):
     p.add_argument("--pop", type=int, default=200)
     p.add_argument("--generations", type=int, default=150)
     p.add_argument("--mc-samples", type=int, default=30, help="n of eq 18 during the search")
-    p.add_argument("--final-samples", type=int, default=1000, help="fresh n for each final front")
+    p.add_argument("--final-samples", type=int, default=FINAL_SAMPLES, help="fresh n for each final front")
     p.add_argument("--fresh-n", type=int, default=1000, help="fresh n for the sweet spots in both models")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--backend", default="auto")
+    p.add_argument("--backend", default="auto", choices=BACKENDS, help="batch backend (default auto)")
     p.add_argument(
         "--extra-front", type=Path, default=None, help="a finished run folder (no hysteresis) whose front is also flown"
     )
     p.add_argument("--reuse", action="store_true", help="reuse finished run folders of the same configuration")
     p.add_argument("--quick", action="store_true", help="pop 16, 1 generation, n 2, 2 / 15 fresh (smoke run)")
+    p.add_argument("--tables", action="store_true", help=TABLES_HELP)
     a = p.parse_args(argv)
+    if a.tables:
+        summary = stored(a.out / "summary.json", "hysteresis_front.py")
+        print(f"wrote {write_markdown(a.out / 'summary.md', markdown(summary))}")
+        return summary
     if a.quick:
         a.pop, a.generations, a.mc_samples, a.final_samples, a.fresh_n = FINAL_BATCH, 1, 2, 2, 15
     t_all = time.perf_counter()
-    load0 = list(os.getloadavg())
     a.out.mkdir(parents=True, exist_ok=True)
     specs = {"off": AeroSpec(hysteresis=False), "on": AeroSpec(hysteresis=True)}
     models = {m: s.model() for m, s in specs.items()}
@@ -133,34 +229,24 @@ def main(argv=None):
             backend=a.backend,
         )
         d = a.out / f"{m}_seed{a.seed}"
-        if a.reuse and (d / "sweet_spot.json").exists():
-            stored = json.loads((d / "run.json").read_text())
-            if OptimizeConfig.from_json(stored["config"]) != cfg:
-                p.error(f"--reuse: {d} was run with another configuration")
-            t = float(stored["wall_time_s"])
-            info = {"wall_time_s": t, "search_wall_time_s": t, "sweet": json.loads((d / "sweet_spot.json").read_text())}
-            print(f"hysteresis {m}: reusing {d}")
-        else:
-            if d.exists():
-                shutil.rmtree(d)
+        if not (a.reuse and (d / "sweet_spot.json").exists()):
             print(f"hysteresis {m}: pop {a.pop}, {a.generations} generations, n {a.mc_samples}, seed {a.seed}")
-            opt = None
-            if cfg.final_samples == cfg.mc_samples and cfg.pop == FINAL_BATCH:  # one compiled evaluator for both
-                ev = Optimizer(cfg).evaluate
-                opt = Optimizer(cfg, evaluate=ev, final_evaluate=ev)
-            info = run_config(cfg, d, f"hysteresis {m}", optimizer=opt)
-            (d / "checkpoint.npz").unlink(missing_ok=True)
-        front = read_front(d)
+        try:
+            info = run_or_reuse(cfg, d, f"hysteresis {m}", a.reuse)
+        except ValueError as e:
+            p.error(str(e))
+        front = read_pareto(d)
         runs[m] = {"cfg": cfg, "front": front, "sweet_row": sweet_row(front, info["sweet"]), **info}
         print(f"  {info['wall_time_s']:.1f} s; front {len(front['distance_m'])} members")
 
     fronts = {f"{m}_seed{a.seed}": runs[m]["front"] for m in MODELS}
     if a.extra_front is not None:
-        fronts[a.extra_front.name] = read_front(a.extra_front)
-    evaluators = {m: FreshEvaluator(Conditions(), models[m], a.fresh_n, a.backend) for m in MODELS}
+        fronts[a.extra_front.name] = read_pareto(a.extra_front)
+    backend = BACKENDS[a.backend]()
+    sims = {m: make_batch_simulator(Conditions(), models[m], backend=backend) for m in MODELS}
     t0 = time.perf_counter()
     pad = max(len(f["X"]) for f in fronts.values())
-    members = {name: fly_members(f["X"], models, evaluators, pad) for name, f in fronts.items()}
+    members = {name: fly_members(f["X"], models, sims, 1 + a.fresh_n, pad) for name, f in fronts.items()}
     t_members = time.perf_counter() - t0
 
     t0 = time.perf_counter()
@@ -169,7 +255,7 @@ def main(argv=None):
         x = r["front"]["X"][r["sweet_row"]]
         for j, m in enumerate(MODELS):
             key = jax.random.fold_in(jax.random.fold_in(jax.random.key(FRESH_TAG), i), j)
-            cross[(MODELS[i], m)] = evaluators[m](x, key)
+            cross[(MODELS[i], m)] = fresh_stats(x, sims[m], key, a.fresh_n)
     t_cross = time.perf_counter() - t0
 
     summary: dict = {
@@ -187,7 +273,6 @@ def main(argv=None):
         "runs": {},
         "fronts": {},
         "devices": N_DEVICES,
-        "load_average_at_start": load0,
         "members_wall_time_s": t_members,
         "sweet_spots_wall_time_s": t_cross,
     }
@@ -238,49 +323,13 @@ def main(argv=None):
                 wr.writerow([name, i, *(f"{v:.6g}" for v in vals)])
 
     _plot(a, runs, members, fronts)
-    cols = {
-        f"sweet spot, hysteresis {m}": {
-            "design": as_dict(runs[m]["front"]["X"][runs[m]["sweet_row"]]),
-            "fresh": cross[(m, m)],
-        }
-        for m in MODELS
-    }
-    md = [
-        f"# Hysteresis front study (seed {a.seed})",
-        "",
-        f"NSGA-II pop {a.pop}, {a.generations} generations, n = {a.mc_samples}; fronts re-estimated on "
-        f"n = {a.final_samples} fresh perturbations; sweet spots flown at n = {a.fresh_n} fresh perturbations.",
-        "",
-        *sweet_spot_markdown(cols),
-        "",
-        "| sweet spot | flown with hysteresis | distance [m] | F2 fresh [m] | expected legal [m] | fouls |",
-        "|---|---|---:|---:|---:|---:|",
-    ]
-    for (m, mm), fr in cross.items():
-        md.append(
-            f"| hysteresis {m} | {mm} | {fr['distance_m']:.2f} | {fr['f2_m']:.3f} ± {fr['f2_se_m']:.3f} | "
-            f"{fr['expected_legal_m']:.2f} ± {fr['expected_legal_se_m']:.2f} | {fr['foul_fraction']:.1%} |"
-        )
-    md += [
-        "",
-        "| front | members | stalling | distance change of the stalling ones (mean, min, max) [m] "
-        "| max change of the others [m] | max abs AoA range [deg] | stall angle range [deg] |",
-        "|---|---:|---:|---|---:|---|---|",
-    ]
-    for name, fs in summary["fronts"].items():
-        c = fs["distance_change_stalling_m"]
-        cs = "–" if c["mean"] is None else f"{c['mean']:+.2f} ({c['min']:+.2f}, {c['max']:+.2f})"
-        other = fs["max_abs_distance_change_not_stalling_m"]
-        md.append(
-            f"| {name} | {fs['members']} | {fs['stalling']} | {cs} | {'–' if other is None else f'{other:.4f}'} | "
-            f"{fs['max_aoa_off_deg_range'][0]:.1f}-{fs['max_aoa_off_deg_range'][1]:.1f} | "
-            f"{fs['stall_deg_range'][0]:.1f}-{fs['stall_deg_range'][1]:.1f} |"
-        )
-    (a.out / "summary.md").write_text("\n".join(md) + "\n")
+    summary["command"] = command(__file__, argv)
+    summary["machine"] = machine()
     summary["wall_time_s"] = time.perf_counter() - t_all
-    summary["load_average_at_end"] = list(os.getloadavg())
     (a.out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
-    print("\n".join(md))
+    md = markdown(summary)
+    write_markdown(a.out / "summary.md", md)
+    print(md)
     print(f"native kernel and hysteresis: {native_why or 'supported'}")
     print(f"wrote {a.out} ({summary['wall_time_s']:.0f} s)")
     return summary

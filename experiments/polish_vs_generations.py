@@ -3,7 +3,7 @@
 A finished run (default ``experiments/results/paper_study/``, the paper-scale NSGA-II run) has
 a front of k members. Two ways to spend a few more trajectories on it:
 
-* **polish** (:func:`discus_jax.refine.polish_front`, what ``discus-jax refine --front`` runs):
+* **polish** (:func:`discus_jax.refinement.polish_front`, what ``discus-jax refine --front`` runs):
   every member refined by Adam for its own augmented Chebyshev weight on an SAA set of
   ``--mc-samples`` perturbations, ``--steps`` steps at a fixed 10 ms step; it flies
   ``T_p = (1 + S + 1) k (1 + n)`` trajectories (forward and reverse passes counted once);
@@ -12,7 +12,7 @@ a front of k members. Two ways to spend a few more trajectories on it:
   count) reach ``T_p`` (at least 1), and also ``4 G``.
 
 The start front, the polished one and the extended runs' fronts are then flown on the same
-``--fresh`` perturbed throws (:func:`discus_jax.refine.fresh_front_evaluation`: the key is
+``--fresh`` perturbed throws (:func:`discus_jax.refinement.fresh_front_evaluation`: the key is
 independent of every search and SAA key; fronts of unequal size are padded with copies of
 their own members, which leaves a hypervolume unchanged), and their hypervolumes of
 ``(-distance, F2)`` (reference ``HV_REF`` = (0 m, 5 m)) compared with bootstrap standard
@@ -23,8 +23,9 @@ Usage::
     python experiments/polish_vs_generations.py [--run DIR] [--steps 10] [--mc-samples 16]
         [--fresh 1000] [--out experiments/results/polish_vs_generations] [--quick]
 
-writes ``summary.json`` and ``polish_vs_generations.png`` into ``--out``. ``--quick`` makes its
-own tiny run first (pop 8, 3 generations) and polishes it for 1 step (a smoke test).
+writes ``summary.json``, its table ``summary.md`` and ``polish_vs_generations.png`` into ``--out``;
+``--tables`` writes ``summary.md`` again from the stored ``summary.json``. ``--quick`` makes its own
+tiny run first (pop 8, 3 generations) and polishes it for 1 step (a smoke test).
 """
 
 from __future__ import annotations
@@ -33,33 +34,41 @@ import argparse
 import dataclasses
 import json
 import math
-import os
 import platform
 import shutil
 import tempfile
 import time
 from pathlib import Path
 
-from discus_jax.batch import use_cpu_devices
+from discus_jax.sharding import use_cpu_devices
 
 use_cpu_devices()  # one XLA CPU device per core, before JAX starts
 
 import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
+from common import (  # noqa: E402  # noqa: E402
+    STEP_RULE_HALVINGS,
+    TABLES_HELP,
+    command,
+    earlier,
+    machine,
+    md_table,
+    num,
+    pm,
+    rel,
+    stored,
+    table_line,
+    write_markdown,
+)
 
-from discus_jax import refine as R  # noqa: E402
+from discus_jax import refinement as R  # noqa: E402
 from discus_jax.batch import make_batch_simulator  # noqa: E402
-from discus_jax.cli.flags import designs_from_csv  # noqa: E402
 from discus_jax.objectives import HV_REF  # noqa: E402
-from discus_jax.optimize.checkpoint import read_run_config  # noqa: E402
-from discus_jax.optimize.runner import Optimizer, run_optimization  # noqa: E402
+from discus_jax.optimization import OptimizeConfig, Optimizer, run_optimization  # noqa: E402
+from discus_jax.optimization.checkpoint import read_run_config  # noqa: E402
+from discus_jax.optimization.outputs import read_pareto  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
-
-
-def read_front(path: Path) -> np.ndarray:
-    """The 14 design columns of a ``pareto.csv``: ``float[k, 14]`` (Table 1 units)."""
-    return designs_from_csv(path, "--run")[0]
 
 
 def pad(front: np.ndarray, k: int) -> np.ndarray:
@@ -80,15 +89,52 @@ def extend(run: Path, generations: int, work: Path) -> tuple[np.ndarray, int, fl
     run_optimization(cfg, dst, resume=True, progress=None)
     wall = time.perf_counter() - t0
     spent = Optimizer(cfg).evaluations_after(cfg.generations) - before
-    return read_front(dst / "pareto.csv"), int(spent), wall
+    return read_pareto(dst)["X"], int(spent), wall
 
 
 def quick_run(work: Path) -> Path:
-    from discus_jax.optimize.config import OptimizeConfig
-
     out = work / "tiny"
     run_optimization(OptimizeConfig(pop=8, generations=3, mc_samples=3, final_samples=20), out, progress=None)
     return out
+
+
+def markdown(summary: dict) -> str:
+    """The figures of ``summary.json`` as markdown: each front's fresh hypervolume and its paired gain."""
+    pol = summary["polish"]
+    rows = [
+        [r["front"], str(r["members"]), f"{r['trajectories']:,}", pm(r["fresh_hypervolume"]["value"], r["fresh_hypervolume"]["se"]),
+         "" if r["front"] == "start" else pm(r["gain_vs_start"]["value"], r["gain_vs_start"]["se"], "+.2f"),
+         num(r["best_distance_m"]), num(r["min_fresh_f2_m"], ".3f")]
+        for r in summary["rows"]
+    ]  # fmt: skip
+    u = summary["union_hypervolume"]
+    run = summary["run"]
+    run = "a tiny run of its own (`--quick`)" if run.startswith("(") else f"`{rel(run)}`"
+    lines = [
+        f"The front of {run}: polished for {pol['steps']} Adam steps (augmented Chebyshev weight per member, SAA "
+        f"n = {pol['mc_samples']}, fixed {1000 * pol['dt_s']:g} ms step), or its run resumed for more generations; "
+        f"every front flown on the same {summary['fresh_samples']:,} fresh perturbed throws per member. Hypervolume "
+        f"reference (distance, F2) = ({summary['hv_reference'][0]:g} m, {summary['hv_reference'][1]:g} m), ± one "
+        "bootstrap standard error over the throws, gains paired against the start.",
+        "",
+        *md_table(
+            [
+                "front",
+                "members",
+                "trajectories spent",
+                "fresh hypervolume",
+                "gain vs the start",
+                "longest throw [m]",
+                "lowest fresh F2 [m]",
+            ],
+            rows,
+        ),  # fmt: skip
+        "",
+        f"Union of the four fronts: {pm(u['value'], u['se'])}.",
+        "",
+        table_line(summary, "python experiments/polish_vs_generations.py", earlier(summary, STEP_RULE_HALVINGS)),
+    ]
+    return "\n".join(lines)
 
 
 def main(argv=None):
@@ -100,7 +146,12 @@ def main(argv=None):
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--out", type=Path, default=HERE / "results" / "polish_vs_generations")
     ap.add_argument("--quick", action="store_true", help="a tiny run of its own, 1 polish step (smoke test)")
+    ap.add_argument("--tables", action="store_true", help=TABLES_HELP)
     a = ap.parse_args(argv)
+    if a.tables:
+        summary = stored(a.out / "summary.json", "polish_vs_generations.py")
+        print(f"wrote {write_markdown(a.out / 'summary.md', markdown(summary))}")
+        return summary
     t_start = time.perf_counter()
     with tempfile.TemporaryDirectory() as tmp:
         work = Path(tmp)
@@ -108,7 +159,7 @@ def main(argv=None):
         steps, n_saa, n_fresh = (1, 2, 20) if a.quick else (a.steps, a.mc_samples, a.fresh)
         if not (run / "checkpoint.npz").exists():
             raise SystemExit(f"--run {run}: no checkpoint.npz to resume from")
-        X0 = read_front(run / "pareto.csv")
+        X0 = read_pareto(run)["X"]
         k = len(X0)
         cfg = R.RefineConfig(objective=R.Chebyshev(), steps=steps, mc_samples=n_saa, seed=a.seed)
         print(f"polish {k} members of {run / 'pareto.csv'}: {steps} steps, SAA n = {n_saa}", flush=True)
@@ -123,7 +174,7 @@ def main(argv=None):
             print(f"  +{g} generations: {spent:,} trajectories in {wall:.1f} s, front of {len(front)}", flush=True)
     fronts = {"start": X0, "polished": pol.x_end} | {f"+{g} generations": f for g, (f, _, _) in runs.items()}
     kmax = max(len(f) for f in fronts.values())
-    sim = make_batch_simulator(dtype=jnp.float64, backend="auto")
+    sim = make_batch_simulator(dtype=jnp.float64)
     _, fresh_key = R.refine_keys(a.seed)
     t0 = time.perf_counter()
     fe = R.fresh_front_evaluation(
@@ -148,7 +199,7 @@ def main(argv=None):
             }
         )
     summary = {
-        "run": str(run) if not a.quick else "(quick: a tiny run of its own)",
+        "run": rel(run) if not a.quick else "(quick: a tiny run of its own)",
         "polish": {"steps": steps, "mc_samples": n_saa, "seed": a.seed, "dt_s": cfg.dt},
         "fresh_samples": n_fresh,
         "hv_reference": list(HV_REF),
@@ -156,10 +207,12 @@ def main(argv=None):
         "union_hypervolume": fe.union._asdict(),
         "fresh_evaluation_s": fresh_s,
         "wall_s": time.perf_counter() - t_start,
-        "machine": {"host": platform.node(), "cpus": os.cpu_count(), "load_end": list(os.getloadavg())},
+        "command": command(__file__, argv),
+        "machine": machine() | {"host": platform.node()},
     }
     a.out.mkdir(parents=True, exist_ok=True)
     (a.out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    write_markdown(a.out / "summary.md", markdown(summary))
     _plot(fronts, fe, a.out / "polish_vs_generations.png")
     print(f"fresh hypervolumes on the same {n_fresh} perturbed throws per member (reference {tuple(HV_REF)}):")
     for r in rows:

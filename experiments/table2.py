@@ -14,8 +14,10 @@ Per key:
 
 (a perturbed throw that does not land counts as 0 m), the mean perturbed distance, the foul
 fraction (outside the sector of eqs 19-20, or not landed) and the expected legal distance
-E[FD_i · 1{in sector}] (a foul scores 0 m). Standard errors: sd/sqrt(n) for means and fractions;
-for F2 the delta method, se(F2) = sd(d_i^2) / (2 F2 sqrt(n)) with d_i = FD_i - FD_c.
+E[FD_i · 1{in sector}] (a foul scores 0 m), all by the library's one evaluation path
+(``discus_jax.robustness``: ``fly``, then ``robustness_stats``). Standard errors by its delta
+method (``DeltaMethod``): sd/sqrt(n) for the means, sqrt(p (1 - p) / n) for the foul fraction, and
+se(F2) = sqrt(n Var(d_i^2)) / (2 (n - 1) F2) with d_i = FD_i - FD_c.
 
 Any other design can be flown the same way with ``--design FILE`` (a JSON object whose
 ``"design"`` maps the 14 variable names to Table 1 values, e.g. an optimization run's
@@ -23,10 +25,11 @@ Any other design can be flown the same way with ``--design FILE`` (a JSON object
 
 Usage::
 
-    python experiments/table2.py [--n 4000] [--design FILE] [--quick] [--out DIR]
+    python experiments/table2.py [--n 4000] [--design FILE] [--quick] [--out DIR] [--tables]
 
-writes ``table2.json`` and ``table2.png`` (histogram of the perturbed distances) into
-``experiments/results/table2/``.
+writes ``table2.json``, its table ``summary.md`` and ``table2.png`` (histogram of the perturbed
+distances) into ``experiments/results/table2/``; ``--tables`` writes ``summary.md`` again from the
+stored ``table2.json``.
 """
 
 from __future__ import annotations
@@ -36,75 +39,100 @@ import json
 import time
 from pathlib import Path
 
-from discus_jax.batch import use_cpu_devices
+from discus_jax.sharding import use_cpu_devices
 
 N_DEVICES = use_cpu_devices()  # one XLA CPU device per core, before JAX starts
 
 import jax  # noqa: E402
 import numpy as np  # noqa: E402
+from common import (  # noqa: E402
+    TABLES_HELP,
+    command,
+    figures,
+    machine,
+    md_table,
+    pct,
+    pm,
+    statistics,
+    stored,
+    table_line,
+    write_markdown,
+)
 
-from discus_jax.variables import MC_HALF_WIDTH, NAMES, SWEET_SPOT, as_dict, validate_design  # noqa: E402
+from discus_jax.batch import make_batch_simulator  # noqa: E402
+from discus_jax.robustness import fly  # noqa: E402
+from discus_jax.variables import NAMES, SWEET_SPOT, as_dict, validate_design  # noqa: E402
 
 SEED = {"f1_m": -78.82, "distance_m": 78.82, "f2_table2_m": 0.72, "f2_text_m": 0.48, "n": 50, "f2_sd_n50_m": 0.29}
 
 
 def fly_with_perturbations(x0, n: int, keys):
     """All library calls of this script. For each key: the nominal flight of ``x0: float[14]`` and
-    its n perturbed flights (one compiled batch of 1 + n throws, reused for every key).
+    its n perturbed throws (:func:`discus_jax.robustness.fly`, one batch of 1 + n throws per key),
+    their statistics by :func:`discus_jax.robustness.robustness_stats` (eq 18 and its companions;
+    :func:`common.statistics`).
 
-    Returns a list (one per key) of dicts of numpy arrays: ``nominal`` (distance, x, y, flight_time,
-    landed, in_sector, g1 of the nominal throw), ``pert`` (distance, landed, in_sector of the n
-    perturbed throws) and ``rob`` (``robustness.Robustness`` fields, eq 18 via
-    ``robustness.robustness_stats``).
+    Returns ``(nominal, runs)``: ``nominal`` the nominal :class:`~discus_jax.flight.Flight`'s fields
+    (distance, x, y, flight_time, landed, in_sector, g1), and per key a dict of ``throws`` (the
+    per-throw :class:`~discus_jax.robustness.Throws`, index 0 nominal) and ``stats``
+    (:func:`common.figures` of the :class:`~discus_jax.robustness.Robustness`).
     """
-    import jax.numpy as jnp
-
-    from discus_jax.batch import make_batch_simulator
-    from discus_jax.robustness import perturbations, robustness_stats
-
     sim = make_batch_simulator()  # the seed's conditions (variables.Conditions()), default aero model
-    out = []
+    fl = sim(x0[None])
+    fields = ("distance", "x", "y", "flight_time", "landed", "in_sector", "g1")
+    nominal = {k: np.asarray(getattr(fl, k))[0] for k in fields}
+    runs = []
     for key in keys:
-        delta = np.asarray(perturbations(key, 1, n, "mc"), float)[0] * MC_HALF_WIDTH
-        X = np.concatenate([x0[None], x0[None] + delta]).astype(np.float32)
-        fl = sim(X)
-        nominal = {k: np.asarray(getattr(fl, k))[0] for k in ("distance", "x", "y", "flight_time", "landed")}
-        nominal.update(in_sector=np.asarray(fl.in_sector)[0], g1=np.asarray(fl.g1)[0])
-        pert = {k: np.asarray(getattr(fl, k))[1:] for k in ("distance", "landed", "in_sector")}
-        rob = robustness_stats(
-            jnp.asarray(fl.distance[:1]),
-            jnp.asarray(fl.landed[:1]),
-            jnp.asarray(fl.g1[:1]),
-            jnp.asarray(fl.distance[None, 1:]),
-            jnp.asarray(fl.landed[None, 1:]),
-            jnp.asarray(fl.in_sector[None, 1:]),
-        )
-        out.append({"nominal": nominal, "pert": pert, "rob": {k: float(v[0]) for k, v in rob._asdict().items()}})
-    return out
+        t = fly(x0[None], sim, key, n)
+        runs.append({"throws": t, "stats": figures(statistics(t))})
+    return nominal, runs
 
 
-def fresh_stats(nominal, pert, rob):
-    """Eq-18 F2, mean perturbed distance, foul fraction and expected legal distance with standard errors."""
-    n = len(pert["distance"])
-    fc = float(nominal["distance"]) if nominal["landed"] else 0.0
-    fd = np.where(pert["landed"], np.nan_to_num(pert["distance"].astype(float)), 0.0)
-    d2 = (fd - fc) ** 2
-    f2 = float(np.sqrt(d2.sum() / (n - 1)))
-    foul = (~pert["in_sector"]).astype(float)
-    legal = np.where(pert["in_sector"], fd, 0.0)
-    sq = np.sqrt(n)
-    return {
-        "n": n,
-        "f2_m": f2,
-        "f2_se_m": float(d2.std(ddof=1) / (2.0 * f2 * sq)) if f2 > 0 else 0.0,
-        "f2_library_m": rob["f2"],  # robustness_stats: must equal f2_m
-        "mean_distance_m": float(fd.mean()),
-        "mean_distance_se_m": float(fd.std(ddof=1) / sq),
-        "foul_fraction": float(foul.mean()),
-        "foul_fraction_se": float(foul.std(ddof=1) / sq),
-        "expected_legal_m": float(legal.mean()),
-        "expected_legal_se_m": float(legal.std(ddof=1) / sq),
-    }
+def markdown(summary: dict) -> str:
+    """The figures of ``table2.json`` as markdown: the nominal throw, then the fresh estimates per key
+    (the seed's values beside ours when the design is Table 2's)."""
+    o, seed = summary["ours"], summary["seed"]
+    fr = o["fresh"]
+    t2 = str(summary.get("design_source", "")).startswith("Table 2")
+    s = (lambda v: [v]) if t2 else (lambda v: [])
+    nominal = [
+        ["distance (eq 17) [m]", *s(f"{seed['distance_m']:.2f}"), f"{o['distance_m']:.2f}"],
+        ["landing point X, Y [m]", *s("not given"), f"{o['landing_x_m']:.2f}, {o['landing_y_m']:.2f}"],
+        [
+            "sector (eq 19), margin g1 [m]",
+            *s("inside"),
+            f"{'inside' if o['in_sector'] else 'outside'}, {o['g1_m']:.2f}",
+        ],
+        ["flight time [s]", *s("not given"), f"{o['flight_time_s']:.3f}"],
+    ]
+    ng = "not given"
+    fresh = [
+        ["perturbations n", *s(str(seed["n"])), *(f"{f['n']:,}" for f in fr)],
+        [
+            "F2 (eq 18) [m]",
+            *s(f"{seed['f2_table2_m']} (Table 2) / {seed['f2_text_m']} (text)"),
+            *(pm(f["f2_m"], f["f2_se_m"], ".3f") for f in fr),
+        ],
+        ["mean perturbed distance [m]", *s(ng), *(pm(f["mean_distance_m"], f["mean_distance_se_m"]) for f in fr)],
+        ["fouls", *s(ng), *(pct(f["foul_fraction"], f.get("foul_fraction_se")) for f in fr)],
+        ["expected legal distance [m]", *s(ng), *(pm(f["expected_legal_m"], f["expected_legal_se_m"]) for f in fr)],
+    ]
+    conditions = str(summary["conditions"]).removeprefix("seed's: ")
+    lines = [
+        f"Design: {summary['design_source']}, flown at the seed's conditions: {conditions}.",
+        "",
+        *md_table(["nominal throw", *s("seed"), "ours"], nominal),
+        "",
+        *md_table(["fresh perturbations", *s("seed"), *(f"ours, key {f['seed']}" for f in fr)], fresh),
+        "",
+        "Perturbations uniform in ± Table 1's MC half-widths, all 14 variables; a throw that does not land "
+        "counts as 0 m in F2, a foul (outside the sector or not landed) as 0 m in the expected legal distance; "
+        f"± one standard error (delta method). The two keys' F2 differ by {o['f2_keys_difference_m']:+.3f} ± "
+        f"{o['f2_keys_difference_se_m']:.3f} m.",
+        "",
+        table_line(summary, "python experiments/table2.py"),
+    ]
+    return "\n".join(lines)
 
 
 def main(argv=None):
@@ -115,7 +143,12 @@ def main(argv=None):
     p.add_argument("--seeds", type=int, nargs=2, default=[1515, 2626], help="the two independent PRNG seeds")
     p.add_argument("--design", type=Path, default=None, help="JSON file with a 'design' object (default: Table 2)")
     p.add_argument("--quick", action="store_true", help="n = 200 (smoke run)")
+    p.add_argument("--tables", action="store_true", help=TABLES_HELP)
     a = p.parse_args(argv)
+    if a.tables:
+        summary = stored(a.out / "table2.json", "table2.py")
+        print(f"wrote {write_markdown(a.out / 'summary.md', markdown(summary))}")
+        return summary
     if a.quick:
         a.n = 200
     if a.n < 2:
@@ -128,9 +161,8 @@ def main(argv=None):
         if missing:
             p.error(f"--design {a.design}: 'design' lacks {', '.join(missing)}")
         x0, label = validate_design([float(d[nm]) for nm in NAMES]), str(a.design)
-    runs = fly_with_perturbations(x0, a.n, [jax.random.key(s) for s in a.seeds])
-    nom = runs[0]["nominal"]
-    stats = [fresh_stats(r["nominal"], r["pert"], r["rob"]) for r in runs]
+    nom, runs = fly_with_perturbations(x0, a.n, [jax.random.key(s) for s in a.seeds])
+    stats = [r["stats"] for r in runs]
     f2s = np.array([s["f2_m"] for s in stats])
     ses = np.array([s["f2_se_m"] for s in stats])
     summary = {
@@ -154,10 +186,13 @@ def main(argv=None):
         "seed_inconsistency": "F2 of the sweet spot is 0.72 m in Table 2 but 0.48 m in the text (section 5, "
         "conclusions); the seed does not say which is right",
         "devices": N_DEVICES,
+        "command": command(__file__, argv),
+        "machine": machine(),
         "wall_time_s": time.perf_counter() - t0,
     }
     a.out.mkdir(parents=True, exist_ok=True)
     (a.out / "table2.json").write_text(json.dumps(summary, indent=2) + "\n")
+    write_markdown(a.out / "summary.md", markdown(summary))
     _plot(a.out / "table2.png", runs, stats, float(nom["distance"]), a.seeds)
 
     o = summary["ours"]
@@ -186,8 +221,9 @@ def _plot(path, runs, stats, d0, seeds):
 
     fig, ax = plt.subplots(figsize=(7, 4.2))
     for r, st, s, c in zip(runs, stats, seeds, ("C0", "C1")):
-        fd = np.where(r["pert"]["landed"], np.nan_to_num(r["pert"]["distance"].astype(float)), 0.0)
-        ins = r["pert"]["in_sector"]
+        t = r["throws"]
+        fd = t.distance[0, 1:]  # 0 m where not landed
+        ins = t.landed[0, 1:] & (t.g1[0, 1:] > 0)
         ax.hist(fd[ins], bins=40, histtype="step", color=c, label=f"key {s}: in sector, F2 {st['f2_m']:.2f} m")
         if (~ins).any():
             ax.hist(fd[~ins], bins=40, histtype="stepfilled", alpha=0.3, color=c, label=f"key {s}: fouls")

@@ -16,8 +16,8 @@ import pytest
 
 import discus_jax as dj
 from discus_jax import aero
-from discus_jax.calibrate import Correction, bspline_basis, corrected_table, fine_table
-from discus_jax.calibrate.data import THROW_DESIGN_COLUMNS, read_throws, read_track
+from discus_jax.calibration import Correction, bspline_basis, corrected_table, fine_table
+from discus_jax.calibration.data import THROW_DESIGN_COLUMNS, read_throws, read_track
 from discus_jax.cli import main
 
 HEAD = ["throw", *THROW_DESIGN_COLUMNS, "speed_mps", "release_x_m", "release_y_m", "release_z_m"]

@@ -252,7 +252,7 @@ def test_sweep_grid_axis_of_length_one_plots_a_profile(capsys, tmp_path):
     rc, out, err = run(capsys, *argv, "--chunk", "8")
     assert rc == 0, err
     assert png.stat().st_size > 10_000 and len(np.genfromtxt(csv, delimiter=",", names=True)) == 5
-    assert f"plot {png}" in out and f"csv  {csv}" in out
+    assert f"plot {png}" in out and f"out  {csv}" in out
     assert files_under(tmp_path) == ["h.csv", "h.png"]  # no temporary file left
 
 
@@ -360,8 +360,8 @@ def test_optimize_start_line_counts_what_history_counts(capsys, tmp_path):
 
 def run_folder(tmp_path, checkpoint: bytes):
     """A run folder as ``optimize --out`` leaves it, with ``checkpoint.npz`` replaced by ``checkpoint``."""
-    from discus_jax.optimize.checkpoint import CHECKPOINT
-    from discus_jax.optimize.config import OptimizeConfig
+    from discus_jax.optimization.checkpoint import CHECKPOINT
+    from discus_jax.optimization.config import OptimizeConfig
 
     d = tmp_path / "run"
     d.mkdir()

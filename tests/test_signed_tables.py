@@ -5,7 +5,7 @@
 * a cambered table (CL, CM not zero at 0) loads without a warning, even ``strict``, and is
   looked up at the signed AoA (no extension);
 * malformed signed tables are refused naming file, line and column; hysteresis refuses one;
-* the native kernel (|AoA|, odd extension) refuses one and ``backend="auto"`` runs XLA;
+* the native kernel (|AoA|, odd extension) refuses one and ``Auto()`` runs XLA;
 * ``save_table`` / ``load_table`` round trip; the step rule's severity of the mirrored table
   is the symmetric one's.
 """
@@ -20,7 +20,7 @@ import pytest
 
 import discus_jax as dj
 from discus_jax import aero, native, step_rule
-from discus_jax.batch import make_batch_simulator
+from discus_jax.batch import Auto, Native, make_batch_simulator
 from discus_jax.variables import InputError
 
 HEADER = "d_fca_mm,r_mr_mm,thk_mm,w_mm,aoa_deg,cd,cl,cm"
@@ -44,7 +44,7 @@ def test_mirrored_shipped_table_flies_the_same(tmp_path):
     assert signed.signed and signed.uniform and signed.aoa_deg[0] == -90.0
     model = aero.AeroModel(table=signed).check()
     x = jnp.asarray(np.stack([dj.SWEET_SPOT, dj.design(pitch=-10.0, gamma=20.0), dj.design(r=0.5, roll=-30.0)]))
-    run = jax.jit(jax.vmap(lambda xi, m: dj.simulate(xi, aero=m, loop="while"), in_axes=(0, None)))
+    run = jax.jit(jax.vmap(lambda xi, m: dj.simulate(xi, aero=m, loop=dj.While()), in_axes=(0, None)))
     a, b = run(x, base), run(x, model)
     np.testing.assert_allclose(np.asarray(b.x), np.asarray(a.x), rtol=0, atol=1e-9)
     np.testing.assert_allclose(np.asarray(b.y), np.asarray(a.y), rtol=0, atol=1e-9)
@@ -110,13 +110,13 @@ def test_native_kernel_refuses_a_signed_table_and_auto_runs_xla():
     why = native.unsupported_reason(model, dtype=jnp.float64)
     assert why is not None and "signed" in why
     assert native.unsupported_reason(aero.default_model(), dtype=jnp.float64) is None
-    sim = make_batch_simulator(D.driver_conditions(), model, dtype=jnp.float64, backend="auto")
-    assert sim.backend == "xla"
+    sim = make_batch_simulator(D.driver_conditions(), model, dtype=jnp.float64, backend=Auto())
+    assert sim.backend.name == "xla"
     fl = sim(np.stack([D.driver_design(), D.driver_design(roll=-10.0)]))
     one = dj.simulate(jnp.asarray(D.driver_design()), D.driver_conditions(), model)
     np.testing.assert_allclose(float(fl.distance[0]), float(one.distance), rtol=1e-12)
     with pytest.raises(ValueError, match="signed"):
-        make_batch_simulator(D.driver_conditions(), model, dtype=jnp.float64, backend="native")
+        make_batch_simulator(D.driver_conditions(), model, dtype=jnp.float64, backend=Native())
 
 
 def test_cli_runs_a_signed_table(tmp_path, capsys):

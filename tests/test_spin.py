@@ -12,10 +12,10 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from aero_tables import releases
 
 import discus_jax as dj
 from discus_jax import step_rule
+from discus_jax.aero_data.variants import releases
 
 NO_CAP = step_rule.StepRule(coning_rad=1e9)
 
@@ -45,7 +45,7 @@ def _errors(model, X, S, rule):
     sim = jax.jit(
         jax.vmap(
             lambda x, s: dj.simulate(
-                x, D.driver_conditions(speed=s), model, solver=dj.InertialLawsonRK4(step=rule), loop="while"
+                x, D.driver_conditions(speed=s), model, solver=dj.InertialLawsonRK4(step=rule), loop=dj.While()
             )
         )
     )
@@ -70,7 +70,7 @@ def test_disc_golf_spin_against_reference():
 @pytest.mark.parametrize("r", [15.0, 30.0, -30.0])
 def test_discus_fast_spin_against_reference(r):
     x = jnp.asarray(dj.design(r=r))
-    fl = dj.simulate(x, loop="while")
+    fl = dj.simulate(x, loop=dj.While())
     ref = dj.reference_flight(x)
     assert float(np.hypot(fl.x - ref.x, fl.y - ref.y)) <= 0.01
 

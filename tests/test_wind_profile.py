@@ -9,7 +9,7 @@
 * the right-hand sides blow ``u(h)`` (both formulations) and the diffrax reference agrees
   with the RK4 simulator under the profile;
 * validation names the field; ``run.json`` stores the profile; the native kernel does not
-  run it (``backend="auto"`` falls back to XLA, ``"native"`` refuses).
+  run it (``Auto()`` falls back to XLA, ``Native()`` refuses).
 """
 
 import dataclasses
@@ -21,13 +21,13 @@ import pytest
 
 import discus_jax as dj
 from discus_jax import dynamics
-from discus_jax.batch import make_batch_simulator
+from discus_jax.batch import Auto, Native, make_batch_simulator
 
 WIND = (-4.0, 1.5, 0.0)
 
 
 def _land(x, cond):
-    fl = jax.jit(lambda x: dj.simulate(x, cond, loop="while"))(jnp.asarray(x))
+    fl = jax.jit(lambda x: dj.simulate(x, cond, loop=dj.While()))(jnp.asarray(x))
     assert bool(fl.landed)
     return np.array([float(fl.x), float(fl.y), float(fl.flight_time)])
 
@@ -80,7 +80,7 @@ def test_right_hand_sides_blow_the_profile():
 def test_reference_agrees_under_the_profile():
     log = dj.Conditions(wind=WIND, wind_profile="log", wind_height=10.0, roughness=0.03)
     x = jnp.asarray(dj.SWEET_SPOT)
-    fl, ref = dj.simulate(x, log, loop="while"), dj.reference_flight(x, log)
+    fl, ref = dj.simulate(x, log, loop=dj.While()), dj.reference_flight(x, log)
     assert float(np.hypot(fl.x - ref.x, fl.y - ref.y)) < 0.01
     const = dj.reference_flight(x, dj.Conditions(wind=WIND))
     assert float(np.hypot(const.x - ref.x, const.y - ref.y)) > 0.05  # the profile matters
@@ -106,7 +106,7 @@ def test_cli_flags_and_run_json(tmp_path, capsys):
     import json
 
     from discus_jax.cli import main
-    from discus_jax.optimize.config import OptimizeConfig
+    from discus_jax.optimization import OptimizeConfig
 
     args = [
         "simulate",
@@ -138,10 +138,10 @@ def test_native_kernel_does_not_blow_the_profile():
     why = native.unsupported_reason(dj.default_model(), conditions=log)
     assert why is not None and "log" in why
     assert native.unsupported_reason(dj.default_model(), conditions=dj.Conditions(wind=WIND)) is None
-    sim = make_batch_simulator(log, dtype=jnp.float64, backend="auto")
-    assert sim.backend == "xla"
+    sim = make_batch_simulator(log, dtype=jnp.float64, backend=Auto())
+    assert sim.backend.name == "xla"
     fl = sim(np.stack([dj.SWEET_SPOT, dj.design(gamma=30.0)]))
     one = dj.simulate(jnp.asarray(dj.SWEET_SPOT), log)
     np.testing.assert_allclose(float(fl.distance[0]), float(one.distance), rtol=1e-12)
     with pytest.raises(ValueError, match="wind profile"):
-        make_batch_simulator(log, dtype=jnp.float64, backend="native")
+        make_batch_simulator(log, dtype=jnp.float64, backend=Native())

@@ -11,7 +11,7 @@ import numpy as np
 from .. import variables as V
 from ..variables import InputError
 from . import flags as F
-from .outputs import Outputs
+from .outputs import Outputs, input_files
 
 __all__ = ["register", "run"]
 
@@ -20,7 +20,9 @@ _SIZES = ("d_fca", "r_mr", "thk", "w")
 
 def register(sub):
     a = sub.add_parser(
-        "aero", help="interpolated aerodynamic coefficients", description="Print CD, CL, CM for a discus geometry."
+        "aero",
+        help="interpolated aerodynamic coefficients",
+        description="Print CD, CL, CM for a discus geometry. " + F.precision("aero"),
     )
     ss = V.SWEET_SPOT
     for name in _SIZES:
@@ -46,7 +48,7 @@ def run(args) -> int:
         if not (math.isfinite(a) and -90 <= a <= 90):
             raise InputError(f"--aoa = {a:g} deg: valid range is [-90, 90] deg")
     model = F.aero_from_args(args)
-    with Outputs() as outputs:
+    with Outputs(input_files(args)) as outputs:
         plot = outputs.file("--plot", args.plot, figure=True)
 
         import jax

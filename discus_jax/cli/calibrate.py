@@ -1,4 +1,4 @@
-"""``discus-jax calibrate``: corrections of CD, CL, CM identified from observed throws (:mod:`discus_jax.calibrate`).
+"""``discus-jax calibrate``: corrections of CD, CL, CM identified from observed throws (:mod:`discus_jax.calibration`).
 
 Writes into a new ``--out DIR`` (refused if it exists and is not empty; all files or none):
 ``calibrated_table.csv`` (the ``--aero-table`` format: every geometry of the base table with
@@ -14,7 +14,7 @@ from pathlib import Path
 from .. import variables as V
 from ..variables import InputError
 from . import flags as F
-from .outputs import Outputs, check_new_folder
+from .outputs import Outputs, check_new_folder, input_files
 
 __all__ = ["register", "run"]
 
@@ -88,7 +88,7 @@ def register(sub):
 
 
 def _settings(args):
-    from ..calibrate import COEFFICIENTS, Settings
+    from ..calibration import COEFFICIENTS, Settings
 
     coeffs = tuple(c.strip().lower() for c in args.coefficients.split(",") if c.strip())
     defaults = dict(zip(COEFFICIENTS, Settings().prior_sd))
@@ -127,8 +127,8 @@ def run(args) -> int:
     ).validate(flags=True)  # fmt: skip
     model = F.aero_from_args(args)
     settings = _settings(args)
-    from ..calibrate import calibrate
-    from ..calibrate import report as R
+    from ..calibration import calibrate
+    from ..calibration import report as R
 
     if args.quiet:
         say = lambda *a, **k: None  # noqa: E731
@@ -140,7 +140,7 @@ def run(args) -> int:
     created = not out.exists()
     out.mkdir(exist_ok=True)
     try:
-        with Outputs() as outputs:
+        with Outputs(input_files(args)) as outputs:
             table = outputs.file("--out", out / "calibrated_table.csv")
             js = outputs.file("--out", out / "calibration.json")
             png = outputs.file("--out", out / "calibration.png", figure=True)

@@ -8,11 +8,12 @@ group         flags                    library object
 ============  =======================  ==============================================
 design        ``--gamma`` .. ``--w``   ``float[14]`` design, Table 1 units
               (``--from FILE --row K``)
-refinement    ``--objective`` ...      :mod:`discus_jax.refine` objective, optimizer
+              (``--implement NAME``: :mod:`~discus_jax.cli.implement`)
 conditions    ``--speed`` .. ``--il``  :class:`~discus_jax.variables.Conditions`
+              ``--wind-profile`` ...
 aero          ``--aero-table`` ...     :class:`~discus_jax.aero.AeroModel`
 integrator    ``--formulation`` ...    the integrator keywords of ``simulate``
-distributed   ``--coordinator`` ...    ``jax.distributed.initialize``
+backend       ``--backend``            :class:`~discus_jax.batch.Backend` object
 outputs       ``--json/--plot/--out``  :class:`~discus_jax.cli.outputs.Outputs`
 ============  =======================  ==============================================
 
@@ -26,35 +27,41 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import csv
-import json
 import math
 from pathlib import Path
 from typing import NamedTuple
 
 import numpy as np
 
+from .. import defaults
 from .. import variables as V
 from ..aero import DEFAULT_INTERPOLANT, INTERPOLANTS, interpolant_name
+from ..batch import BACKENDS, Backend, backend_from_name
 from ..solvers import FORMULATIONS, BodyRK4, Solver, solver_from_spec
-from ..throw import DEFAULT_T_MAX, check_t_max
+from ..throw import DEFAULT_T_MAX, check_steps, check_t_max
 from ..variables import InputError
+from .designs import design_from_file, designs_from_csv
+from .implement import add_implement_flag, apply_implement
 
 __all__ = [
     "number",
     "whole",
     "seed",
     "step",
+    "path",
     "FORMULATIONS",
     "add_design_flags",
     "given_flags",
     "design_from_file",
     "designs_from_csv",
     "add_condition_flags",
+    "add_wind_profile_flags",
+    "wind_profile_from_args",
     "add_aero_flags",
     "add_integrator_flags",
     "add_backend_flag",
-    "add_distributed_flags",
+    "backend_from_args",
+    "precision",
     "add_output_flags",
     "design_from_args",
     "conditions_from_args",
@@ -63,17 +70,7 @@ __all__ = [
     "Integrator",
     "batch_simulator",
     "describe_integrator",
-    "OBJECTIVES",
-    "OPTIMIZERS",
-    "objective_from_args",
-    "optimizer_from_args",
-    "start_distributed",
     "library_error",
-    "add_implement_flag",
-    "apply_implement",
-    "implement_box",
-    "add_wind_profile_flags",
-    "wind_profile_from_args",
 ]
 
 
@@ -96,12 +93,23 @@ def whole(s: str) -> int:
         raise argparse.ArgumentTypeError(f"{s!r} is not a whole number") from None
 
 
+#: The largest seed: JAX's keys, NumPy's generators and scipy's Sobol' scrambling all take [0, 2^32 - 1].
+MAX_SEED = 2**32 - 1
+
+
 def seed(s: str) -> int:
-    """A random seed: a whole number >= 0 (numpy, scipy's Sobol' and JAX keys all take it)."""
+    """A random seed: a whole number in [0, 2^32 - 1] (numpy, scipy's Sobol' and JAX keys all take it)."""
     v = whole(s)
-    if v < 0:
-        raise argparse.ArgumentTypeError(f"{s!r}: a seed is a whole number >= 0")
+    if not 0 <= v <= MAX_SEED:
+        raise argparse.ArgumentTypeError(f"{s!r}: a seed is a whole number in [0, {MAX_SEED}]")
     return v
+
+
+def path(s: str) -> Path:
+    """A file or folder flag: a non-empty path (argparse's ``Path("")`` would be the current folder)."""
+    if not s.strip():
+        raise argparse.ArgumentTypeError("an empty path; give a file or folder name")
+    return Path(s)
 
 
 def step(s: str):
@@ -144,7 +152,7 @@ def add_design_flags(p: argparse.ArgumentParser, defaults=V.SWEET_SPOT, *, sourc
         p.add_argument(
             "--from",
             dest="from_file",
-            type=Path,
+            type=path,
             default=None,
             metavar="FILE",
             help="read the design from sweet_spot.json, a flat JSON object of the 14 variables, or pareto.csv "
@@ -173,7 +181,8 @@ def design_from_args(args) -> np.ndarray:
     """Design flags (and ``--from`` / ``--row`` where the command has them) -> ``float[14]`` (Table 1 units).
 
     Checked by :func:`~discus_jax.variables.validate_design`; with ``--from``, the design
-    flags given explicitly (``args.argv``) replace the file's values.
+    flags given explicitly (``args.argv``) replace the file's values; ``--implement`` sets the
+    equipment flags not given explicitly.
     """
     apply_implement(args)
     path, row = getattr(args, "from_file", None), getattr(args, "row", None)
@@ -185,117 +194,6 @@ def design_from_args(args) -> np.ndarray:
     given = given_flags(getattr(args, "argv", None))
     keep = {v.name: float(getattr(args, v.name)) for v in V.VARIABLES if v.flag in given}
     return design_from_file(path, keep, row=row)
-
-
-def _column_name(header: str) -> str | None:
-    """The variable a ``pareto.csv`` column holds: its name, flag spelling, or either plus ``_unit``."""
-    parts = header.strip().split("_")
-    for k in range(len(parts), 0, -1):  # longest prefix first: r_mr_mm is r_mr, not r
-        with contextlib.suppress(KeyError):
-            return V.NAMES[V.index("_".join(parts[:k]))]
-    return None
-
-
-def designs_from_csv(path: Path, flag: str = "--from") -> tuple[np.ndarray, list[dict[str, str]]]:
-    """All rows of a ``pareto.csv``: ``(X float[K, 14] (Table 1 units), the rows as {column: text})``.
-
-    Columns are the variables' names or flag spellings, optionally with a unit suffix
-    (``gamma_deg``, ``i_t_kgm2``); other columns are kept in the rows. Errors name the
-    file, the row (0 = first data row) and the column.
-    """
-    path = Path(path)
-    try:
-        text = path.read_text()
-    except (OSError, ValueError) as e:  # UnicodeDecodeError is a ValueError
-        raise InputError(f"{flag} = {path}: cannot read it ({getattr(e, 'strerror', None) or e})") from None
-    rows = [r for r in csv.reader(text.splitlines()) if any(c.strip() for c in r)]
-    if not rows:
-        raise InputError(f"{flag} = {path}: empty (a pareto.csv header and data rows expected)")
-    head = [h.strip() for h in rows[0]]
-    cols: dict[str, int] = {}
-    for j, h in enumerate(head):
-        name = _column_name(h)
-        if name is None:
-            continue
-        if name in cols:
-            raise InputError(f"{flag} = {path}: columns {head[cols[name]]!r} and {h!r} both give {name}")
-        cols[name] = j
-    for name in V.NAMES:
-        if name not in cols:
-            raise InputError(f"{flag} = {path}: no column for {name!r} (pareto.csv columns expected)")
-    if len(rows) < 2:
-        raise InputError(f"{flag} = {path}: no data rows")
-    X = np.empty((len(rows) - 1, V.N_VARS))
-    for k, r in enumerate(rows[1:]):
-        for i, name in enumerate(V.NAMES):
-            j = cols[name]
-            cell = r[j] if j < len(r) else ""
-            try:
-                X[k, i] = float(cell)
-            except ValueError:
-                raise InputError(f"{flag} = {path}: row {k}, column {head[j]!r} = {cell!r} is not a number") from None
-        try:
-            V.validate_design(X[k])
-        except InputError as e:
-            raise InputError(f"{flag} = {path}: row {k}: {e}") from None
-    return X, [dict(zip(head, r)) for r in rows[1:]]
-
-
-def design_from_file(path: Path, keep: dict[str, float] | None = None, *, row: int | None = None) -> np.ndarray:
-    """The design (Table 1 units, ``float[14]``) in ``sweet_spot.json`` (its ``"design"`` object), a flat
-    JSON object, or row ``row`` (0 = first data row, default 0) of a ``pareto.csv``.
-
-    JSON keys and CSV columns are the variables' names or their flags' spellings (``i_t``
-    or ``it``). ``keep`` maps names to values that replace the file's (explicit flags);
-    a JSON file may then lack those. Errors name the file and the key (or row and column).
-    """
-    keep = keep or {}
-    path = Path(path)
-    if path.suffix.lower() == ".csv":
-        X, _ = designs_from_csv(path)
-        k = 0 if row is None else int(row)
-        if not (0 <= k < len(X)):
-            raise InputError(f"--row = {k}: valid range is [0, {len(X) - 1}] ({path} has {len(X)} rows)")
-        x = X[k].copy()
-        for name, value in keep.items():
-            x[V.index(name)] = value
-        return V.validate_design(x, flags=True)
-    if row is not None:
-        raise InputError(f"--row = {row}: only with a pareto.csv --from file, not {path.name}")
-    try:
-        d = json.loads(path.read_text())
-    except (OSError, ValueError) as e:  # UnicodeDecodeError and JSONDecodeError are ValueErrors
-        raise InputError(f"--from = {path}: cannot read a JSON design from it ({e})") from None
-    design = d.get("design", d) if isinstance(d, dict) else None
-    if not isinstance(design, dict):
-        raise InputError(f"--from = {path}: expected a JSON object of the 14 variables (or sweet_spot.json)")
-    found: dict[str, tuple[str, object]] = {}
-    for key, value in design.items():
-        try:
-            name = V.NAMES[V.index(str(key))]
-        except KeyError:
-            continue  # other fields of the file (distance_m, units...)
-        if name in found:
-            raise InputError(f"--from = {path}: keys {found[name][0]!r} and {key!r} both give {name}")
-        found[name] = (str(key), value)
-    x = np.empty(V.N_VARS)
-    for i, name in enumerate(V.NAMES):
-        if name in keep:
-            x[i] = keep[name]
-            continue
-        if name not in found:
-            raise InputError(f"--from = {path}: key {name!r} missing (the file must give all 14 variables)")
-        key, value = found[name]
-        try:
-            x[i] = float(value)  # pyright: ignore[reportArgumentType]
-        except (TypeError, ValueError):
-            raise InputError(f"--from = {path}: key {key!r} = {value!r} is not a number") from None
-    from_file = np.where([n in keep for n in V.NAMES], V.SWEET_SPOT, x)
-    try:
-        V.validate_design(from_file)  # the file's values, named by key
-    except InputError as e:
-        raise InputError(f"--from = {path}: key {e}") from None
-    return V.validate_design(x, flags=True)  # with the flags' values
 
 
 # ----------------------------------------------------------------------------- conditions
@@ -334,6 +232,28 @@ def add_condition_flags(p: argparse.ArgumentParser):
     add_wind_profile_flags(g)
 
 
+def add_wind_profile_flags(g):
+    """``--wind-profile constant|log``, ``--wind-height H``, ``--roughness Z0`` (:class:`~discus_jax.variables.Conditions`)."""
+    c = V.Conditions()
+    g.add_argument(
+        "--wind-profile",
+        choices=V.WIND_PROFILES,
+        default=c.wind_profile,
+        help="constant: --wind at every height (default); log: --wind at --wind-height above ground, "
+        "u(h) = u ln(h/z0)/ln(H/z0), none below --roughness",
+    )
+    g.add_argument("--wind-height", type=number, default=c.wind_height, metavar="H",
+                   help=f"height of --wind with --wind-profile log [m] (default {c.wind_height:g})")  # fmt: skip
+    g.add_argument("--roughness", type=number, default=c.roughness, metavar="Z0",
+                   help=f"roughness length z0 of the log profile [m] (default {c.roughness:g}: short grass)")  # fmt: skip
+
+
+def wind_profile_from_args(args) -> dict:
+    """The wind-profile flags as :class:`~discus_jax.variables.Conditions` keywords."""
+    return {"wind_profile": str(args.wind_profile), "wind_height": float(args.wind_height),
+            "roughness": float(args.roughness)}  # fmt: skip
+
+
 def conditions_from_args(args) -> V.Conditions:
     """Condition flags -> :class:`~discus_jax.variables.Conditions`, checked by ``Conditions.validate``."""
     rx, ry, rz = (float(v) for v in args.release)  # argparse gives three (nargs=3)
@@ -359,7 +279,7 @@ def add_aero_flags(p: argparse.ArgumentParser, *, model_options: bool = True):
     a = p.add_argument_group("aerodynamics")
     a.add_argument(
         "--aero-table",
-        type=Path,
+        type=path,
         default=None,
         metavar="PATH",
         help="coefficient CSV (d_fca_mm,r_mr_mm,thk_mm,w_mm,aoa_deg,cd,cl,cm); default aero_data/seo2014_model.csv",
@@ -381,7 +301,7 @@ def add_aero_flags(p: argparse.ArgumentParser, *, model_options: bool = True):
         return
     a.add_argument(
         "--falling-table",
-        type=Path,
+        type=path,
         default=None,
         metavar="PATH",
         help="falling-AoA branch CSV for --hysteresis with a user table",
@@ -396,6 +316,16 @@ def aero_from_args(args):
     """Aero flags -> :class:`~discus_jax.aero.AeroModel` (the loader names a bad table's file, line, column)."""
     from .. import aero
 
+    if args.no_aero and (args.hysteresis or args.falling_table is not None or args.aero_table is not None):
+        given = [f for f, v in (("--hysteresis", args.hysteresis), ("--falling-table", args.falling_table),
+                                ("--aero-table", args.aero_table)) if v]  # fmt: skip
+        raise InputError(
+            f"--no-aero with {', '.join(given)}: a vacuum flight has no aerodynamics; give one or the other"
+        )
+    if args.falling_table is not None and not args.hysteresis:
+        raise InputError(
+            f"--falling-table = {args.falling_table}: the falling branch is read only with --hysteresis; add it or drop the table"
+        )
     apply_implement(args)
     return aero.default_model(
         method=args.interp,
@@ -460,105 +390,51 @@ def integrator_from_args(args) -> Integrator:
         solver = solver_from_spec(args.formulation, args.dt)
     with library_error("--t-max", _fmt(args.t_max)):
         check_t_max(args.t_max)
+    with library_error("--dt", _fmt(args.dt)):
+        check_steps(solver, float(args.t_max))
     dt = args.dt if args.dt is not None else ("auto" if args.formulation == "inertial" else BodyRK4().dt)
     return Integrator(solver, float(args.t_max), args.formulation, dt)
 
 
 def add_backend_flag(p: argparse.ArgumentParser):
-    """``--backend`` of the batch paths (:func:`discus_jax.native.resolve_backend`)."""
-    from ..native import BACKENDS
-
+    """``--backend`` of the batch paths (:data:`discus_jax.batch.BACKENDS`)."""
     p.add_argument(
         "--backend",
-        choices=BACKENDS,
+        choices=tuple(BACKENDS),
         default="auto",
         help="xla, native (the C kernel on the CPU) or auto (native where it builds and supports the model; default)",
     )
 
 
-def batch_simulator(integ: Integrator, conditions: V.Conditions, model, backend: str = "auto"):
+def backend_from_args(args, *, devices=None, chunk: int = defaults.CHUNK) -> Backend:
+    """``--backend`` (absent: auto) -> the :class:`~discus_jax.batch.Backend` object; ``devices`` and
+    ``chunk`` set its XLA path (named ``devices`` make ``auto`` the XLA path: they only exist there)."""
+    from ..batch import XLA, Auto
+
+    name = getattr(args, "backend", "auto")
+    with library_error("--chunk", chunk):
+        xla = XLA(devices=devices, chunk=chunk)
+    if name == XLA.name or (name == Auto.name and devices is not None):
+        return xla
+    return Auto(xla=xla) if name == Auto.name else backend_from_name(name)
+
+
+def precision(command: str) -> str:
+    """The precision ``command`` runs in (:data:`discus_jax.defaults.COMMAND_PRECISION`), for ``--help``."""
+    return f"Runs in {defaults.COMMAND_PRECISION[command]}."
+
+
+def batch_simulator(integ: Integrator, conditions: V.Conditions, model, backend: Backend | None = None):
     """The float64 batch simulator ``X float[B, 14] -> Flight`` of :func:`integrator_from_args`'s settings."""
-    import jax.numpy as jnp
+    from ..batch import Auto, make_batch_simulator
 
-    from ..batch import make_batch_simulator
-
-    return make_batch_simulator(conditions, model, dtype=jnp.float64, backend=backend, **integ.kwargs)
+    return make_batch_simulator(conditions, model, dtype="float64", backend=backend or Auto(), **integ.kwargs)
 
 
 def describe_integrator(integ: Integrator) -> str:
     """``inertial RK4 dt auto`` / ``body RK4 dt 2 ms``: :func:`integrator_from_args`'s settings in words."""
     dt = integ.dt
     return f"{integ.formulation} RK4 dt {'auto' if dt == 'auto' else f'{float(dt) * 1e3:g} ms'}"
-
-
-# ----------------------------------------------------------------------------- refinement
-
-
-def _objectives():
-    from .. import refine as R
-
-    return {
-        "distance": lambda lam: R.Distance(),
-        "expected-legal": lambda lam: R.ExpectedLegal(),
-        "robust": lambda lam: R.Robust(lam=float(lam)),
-    }
-
-
-#: ``--objective`` values (:mod:`discus_jax.refine` objectives).
-OBJECTIVES = ("distance", "expected-legal", "robust")
-#: ``--optimizer`` values (:class:`discus_jax.refine.Adam`, :class:`discus_jax.refine.LBFGS`).
-OPTIMIZERS = ("adam", "lbfgs")
-
-
-def objective_from_args(args):
-    """``--objective`` (and ``--lambda`` for ``robust``) -> a :mod:`discus_jax.refine` objective."""
-    if args.lam is not None and args.objective != "robust":
-        raise InputError(f"--lambda = {args.lam:g}: only with --objective robust")
-    if args.objective == "robust" and args.lam is None:
-        raise InputError("--lambda = (missing): --objective robust needs the weight λ of F2 (valid range [0, inf))")
-    return _objectives()[args.objective](args.lam)
-
-
-def optimizer_from_args(args):
-    """``--optimizer`` (``--lr``, ``--clip`` for Adam) -> :class:`~discus_jax.refine.Adam` or ``LBFGS``."""
-    from .. import refine as R
-
-    make = {
-        "adam": lambda: R.Adam(learning_rate=float(args.lr), clip_norm=float(args.clip)),
-        "lbfgs": lambda: R.LBFGS(),
-    }
-    return make[args.optimizer]()
-
-
-# ----------------------------------------------------------------------------- distributed
-
-
-def add_distributed_flags(p: argparse.ArgumentParser):
-    g = p.add_argument_group("multi-host (jax.distributed); run the same command in every process")
-    g.add_argument(
-        "--coordinator",
-        default=None,
-        metavar="HOST:PORT",
-        help="address of process 0's coordinator; with --num-processes and --process-id",
-    )
-    g.add_argument("--num-processes", type=whole, default=None, metavar="N")
-    g.add_argument("--process-id", type=whole, default=None, metavar="I", help="0 .. N-1; process 0 writes the outputs")
-
-
-def start_distributed(args) -> None:
-    """``jax.distributed.initialize`` from the multi-host flags (before the backend starts)."""
-    multi = (args.coordinator, args.num_processes, args.process_id)
-    if all(v is None for v in multi):
-        return
-    if any(v is None for v in multi):
-        raise InputError("--coordinator, --num-processes and --process-id go together")
-    if args.num_processes < 1:
-        raise InputError(f"--num-processes = {args.num_processes}: valid range is [1, inf)")
-    if not (0 <= args.process_id < args.num_processes):
-        raise InputError(f"--process-id = {args.process_id}: valid range is [0, {args.num_processes - 1}]")
-    from ..batch import init_distributed
-
-    init_distributed(coordinator_address=args.coordinator, num_processes=args.num_processes, process_id=args.process_id)
 
 
 # ----------------------------------------------------------------------------- outputs
@@ -574,97 +450,6 @@ def add_output_flags(p: argparse.ArgumentParser, *, json: str | None = None, plo
     if json is not None:
         g.add_argument("--json", action="store_true", help=json)
     if plot is not None:
-        g.add_argument("--plot", type=Path, default=None, metavar="PNG", help=plot)
+        g.add_argument("--plot", type=path, default=None, metavar="PNG", help=plot)
     if out is not None:
-        g.add_argument("--out", type=Path, default=None, metavar=out[0], help=out[1])
-
-
-# ----------------------------------------------------------------------------- implement, wind profile
-#
-# Self-contained additions (issue 24): ``--implement`` joins the design flags, the wind
-# profile the condition flags; each existing group calls one function below.
-
-
-def add_implement_flag(g):
-    """``--implement NAME`` (:mod:`discus_jax.implements`): the World Athletics class whose
-    equipment variables and coefficient table the design takes."""
-    from ..implements import ALIASES, IMPLEMENTS
-
-    g.add_argument(
-        "--implement",
-        default=None,
-        choices=(*IMPLEMENTS, *ALIASES),
-        metavar="NAME",
-        help="World Athletics discus class: " + ", ".join(IMPLEMENTS) + " (aliases " + ", ".join(ALIASES) + "); "
-        "sets I_T, m, D_FCA, R_MR, THK, w (flags given explicitly win) and, without --aero-table, the class's "
-        "table (default: women, the seed's 1 kg discus); refine's box follows the class (I_T, m and the sizes)",
-    )
-
-
-def apply_implement(args) -> None:
-    """Put ``--implement``'s equipment into the design flags not given explicitly and its table
-    into an absent ``--aero-table`` (idempotent; no-op without the flag)."""
-    name = getattr(args, "implement", None)
-    if name is None or getattr(args, "_implement_applied", False):
-        return
-    from ..implements import implement, implement_table_path
-
-    imp = implement(name)
-    if getattr(args, "from_file", None) is not None:
-        raise InputError(f"--implement {name} with --from {args.from_file}: the file gives the equipment; give one")
-    given = given_flags(getattr(args, "argv", None))
-    for var_name, value in imp.equipment().items():
-        if V.VARIABLES[V.index(var_name)].flag not in given and hasattr(args, var_name):
-            setattr(args, var_name, float(value))
-    if hasattr(args, "aero_table") and args.aero_table is None and not imp.is_default:
-        args.aero_table = implement_table_path(imp)
-    args._implement_applied = True
-
-
-def implement_box(args):
-    """The refinement box (:class:`discus_jax.refine.Box`) of ``--implement`` (Table 1's GA box without it)."""
-    from .. import refine as R
-
-    name = getattr(args, "implement", None)
-    if name is None:
-        return R.GA_BOX
-    from ..implements import implement
-
-    lo, hi = implement(name).ga_box()
-    return R.Box(lo, hi)
-
-
-def add_wind_profile_flags(g):
-    """``--wind-profile constant|log``, ``--wind-height H``, ``--roughness Z0``
-    (:class:`~discus_jax.variables.Conditions`)."""
-    c = V.Conditions()
-    g.add_argument(
-        "--wind-profile",
-        choices=V.WIND_PROFILES,
-        default=c.wind_profile,
-        help="constant: --wind at every height (default); log: --wind at --wind-height above ground, "
-        "u(h) = u ln(h/z0)/ln(H/z0), none below --roughness",
-    )
-    g.add_argument(
-        "--wind-height",
-        type=number,
-        default=c.wind_height,
-        metavar="H",
-        help=f"height of --wind with --wind-profile log [m] (default {c.wind_height:g})",
-    )
-    g.add_argument(
-        "--roughness",
-        type=number,
-        default=c.roughness,
-        metavar="Z0",
-        help=f"roughness length z0 of the log profile [m] (default {c.roughness:g}: short grass)",
-    )
-
-
-def wind_profile_from_args(args) -> dict:
-    """The wind-profile flags as :class:`~discus_jax.variables.Conditions` keywords."""
-    return {
-        "wind_profile": str(args.wind_profile),
-        "wind_height": float(args.wind_height),
-        "roughness": float(args.roughness),
-    }
+        g.add_argument("--out", type=path, default=None, metavar=out[0], help=out[1])

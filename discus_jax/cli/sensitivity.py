@@ -7,17 +7,13 @@ import math
 
 import numpy as np
 
+from .. import defaults
 from .. import variables as V
 from ..variables import InputError
 from . import flags as F
-from .outputs import Outputs
+from .outputs import Outputs, input_files, number_or_none
 
 __all__ = ["register", "run"]
-
-
-def _num(v):
-    v = float(v)
-    return v if math.isfinite(v) else None
 
 
 def register(sub):
@@ -26,11 +22,21 @@ def register(sub):
         help="per-variable gradient, ± MC-range losses and variance shares of the distance",
         description="For one design: the gradient of distance per Table 1 unit (mass per gram), the distance lost "
         "for a ± MC-range error in each variable alone (simulated), and each variable's first-order share of the "
-        "variance of distance under the MC perturbation, checked by sampling; ranked.",
+        "variance of distance under the MC perturbation, checked by sampling; ranked. " + F.precision("sensitivity"),
     )
     F.add_design_flags(p, source=True)
-    p.add_argument("--mc-samples", type=F.whole, default=2000, help="throws for the sampled total variance")
-    p.add_argument("--oat-samples", type=F.whole, default=200, help="throws per variable perturbed alone")
+    p.add_argument(
+        "--mc-samples",
+        type=F.whole,
+        default=defaults.FRESH_SAMPLES,
+        help=f"throws for the sampled total variance (default {defaults.FRESH_SAMPLES})",
+    )
+    p.add_argument(
+        "--oat-samples",
+        type=F.whole,
+        default=defaults.OAT_SAMPLES,
+        help=f"throws per variable perturbed alone (default {defaults.OAT_SAMPLES})",
+    )
     p.add_argument("--seed", type=F.seed, default=0)
     F.add_output_flags(p, json="print one JSON object", plot="bar chart of the shares and losses")
     F.add_condition_flags(p)
@@ -47,8 +53,16 @@ def run(args) -> int:
         raise InputError(f"--mc-samples = {args.mc_samples}: valid range is [2, inf)")
     if int(args.oat_samples) < 2:
         raise InputError(f"--oat-samples = {args.oat_samples}: valid range is [2, inf)")
+    from ..resources import check_memory, throw_bytes
+
+    throws = max(1 + int(args.mc_samples), V.N_VARS * int(args.oat_samples))
+    check_memory(
+        throws * throw_bytes("float64"),
+        f"--mc-samples = {args.mc_samples} / --oat-samples = {args.oat_samples} ({throws:,} throws in one call)",
+        "give smaller sample counts",
+    )
     model = F.aero_from_args(args)
-    with Outputs() as outs:
+    with Outputs(input_files(args)) as outs:
         plot = outs.file("--plot", args.plot, figure=True)
         code = _run(args, x, cond, integ, model, plot)
         outs.commit()
@@ -58,11 +72,21 @@ def run(args) -> int:
 def _run(args, x, cond, integ, model, plot) -> int:
     import jax
 
-    from .. import sensitivity as S
+    from .. import sensitivities as S
+    from .simulate import not_resolved_error
 
+    sim = F.batch_simulator(integ, cond, model)
+    nominal = sim(x[None])
+    if not bool(np.asarray(nominal.resolved)[0]):
+        raise not_resolved_error()
+    if not bool(np.asarray(nominal.landed)[0]):
+        raise InputError(
+            f"the throw does not land within --t-max = {integ.t_max:g} s: it has no distance to be sensitive; "
+            "give a longer --t-max"
+        )
     s = S.sensitivity(
         x,
-        F.batch_simulator(integ, cond, model),
+        sim,
         cond,
         model,
         key=jax.random.key(int(args.seed)),
@@ -77,26 +101,29 @@ def _run(args, x, cond, integ, model, plot) -> int:
         rows.append(
             {
                 "name": var.name,
-                "gradient": _num(s.gradient[i] * S.DISPLAY_SCALE[i]),
+                "gradient": number_or_none(s.gradient[i] * S.DISPLAY_SCALE[i]),
                 "gradient_unit": S.DISPLAY_UNITS[i],
                 "mc_half_width": float(V.MC_HALF_WIDTH[i]),
                 "mc_half_width_unit": var.unit,
-                "gradient_times_half_width_m": _num(s.gradient[i] * V.MC_HALF_WIDTH[i]),
-                "loss_minus_m": _num(s.loss_minus[i]),
-                "loss_plus_m": _num(s.loss_plus[i]),
-                "variance_linear_m2": _num(s.var_linear[i]),
-                "variance_sampled_alone_m2": {"value": _num(s.var_oat[i]), "se": _num(s.var_oat_se[i])},
-                "share_linear": _num(share_l[i]),
-                "share_sampled_alone": _num(share_s[i]),
+                "gradient_times_half_width_m": number_or_none(s.gradient[i] * V.MC_HALF_WIDTH[i]),
+                "loss_minus_m": number_or_none(s.loss_minus[i]),
+                "loss_plus_m": number_or_none(s.loss_plus[i]),
+                "variance_linear_m2": number_or_none(s.var_linear[i]),
+                "variance_sampled_alone_m2": {
+                    "value": number_or_none(s.var_oat[i]),
+                    "se": number_or_none(s.var_oat_se[i]),
+                },
+                "share_linear": number_or_none(share_l[i]),
+                "share_sampled_alone": number_or_none(share_s[i]),
             }
         )
     doc = {
         "design": V.as_dict(x),
-        "distance_m": _num(s.distance),
-        "variance_linear_m2": _num(np.sum(s.var_linear)),
-        "variance_sampled_m2": {"value": _num(s.var_total), "se": _num(s.var_total_se)},
-        "sd_linear_m": _num(math.sqrt(np.sum(s.var_linear))),
-        "sd_sampled_m": _num(math.sqrt(max(s.var_total, 0.0))),
+        "distance_m": number_or_none(s.distance),
+        "variance_linear_m2": number_or_none(np.sum(s.var_linear)),
+        "variance_sampled_m2": {"value": number_or_none(s.var_total), "se": number_or_none(s.var_total_se)},
+        "sd_linear_m": number_or_none(math.sqrt(np.sum(s.var_linear))),
+        "sd_sampled_m": number_or_none(math.sqrt(max(s.var_total, 0.0))),
         "samples_total": s.samples_total,
         "samples_alone_per_variable": s.samples_oat,
         "integrator": integ.json(),

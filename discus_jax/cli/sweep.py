@@ -10,14 +10,18 @@ Throughput figures live in ``benchmarks/throughput.py``.
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import numpy as np
 
+from .. import defaults
 from .. import variables as V
 from ..sweep import grid_designs, parse_grid, random_designs
 from ..variables import InputError
 from . import flags as F
-from .outputs import Outputs
+from .distributed import add_distributed_flags, start_distributed
+from .outputs import Outputs, input_files
+from .progress import Progress
 from .simulate import resolved
 
 __all__ = ["register", "run"]
@@ -29,7 +33,9 @@ def register(sub):
     p = sub.add_parser(
         "sweep",
         help="batched sweep over a grid or random designs",
-        description="Evaluate many throws in one batched call (grid or random designs).",
+        description="Evaluate many throws in one batched call (grid or random designs). "
+        + F.precision("sweep")
+        + " (--float64 for double).",
     )
     p.add_argument(
         "--grid",
@@ -46,10 +52,15 @@ def register(sub):
         p,
         json="print a JSON summary",
         plot="heatmap of a two-variable grid (a profile if one of them has COUNT 1)",
-        out=("CSV", "write inputs and outputs"),
+        out=("FILE", "write inputs and outputs: CSV, or columnar NumPy arrays for a name ending in .npz"),
     )
     p.add_argument("--float64", action="store_true", help="double precision (default float32)")
-    p.add_argument("--chunk", type=F.whole, default=256, help="throws per vmapped chunk on a device")
+    p.add_argument(
+        "--chunk",
+        type=F.whole,
+        default=defaults.CHUNK,
+        help=f"throws per vmapped chunk on an XLA device (default {defaults.CHUNK})",
+    )
     p.add_argument(
         "--devices",
         type=F.whole,
@@ -57,7 +68,7 @@ def register(sub):
         metavar="N",
         help="use the first N devices on the XLA path (default: the backend's choice)",
     )
-    F.add_distributed_flags(p)
+    add_distributed_flags(p)
     F.add_design_flags(p)
     F.add_condition_flags(p)
     F.add_aero_flags(p)
@@ -75,24 +86,43 @@ def _designs(args, base):
     return [], random_designs(int(args.random), int(args.seed))
 
 
-def _write_csv(path, X, res):
-    head = list(V.NAMES) + [
-        "distance_m",
-        "x_m",
-        "y_m",
-        "flight_time_s",
-        "landed",
-        "in_sector",
-        "max_height_m",
-        "release_aoa_deg",
-    ]
+#: The CSV's columns after the 14 variables, from the flights' fields.
+_OUTPUT_COLUMNS = (
+    ("distance_m", "distance"),
+    ("x_m", "x"),
+    ("y_m", "y"),
+    ("flight_time_s", "flight_time"),
+    ("landed", "landed"),
+    ("in_sector", "in_sector"),
+    ("max_height_m", "max_height"),
+    ("release_aoa_deg", "release_aoa_deg"),
+)
+
+
+def _write_npz(path, X, res):
+    """Columnar output (``--out NAME.npz``): one array per column, as the CSV's, in milliseconds."""
+    cols = {name: X[:, i] for i, name in enumerate(V.NAMES)} | {c: res[k] for c, k in _OUTPUT_COLUMNS}
+    with open(path, "wb") as f:
+        np.savez(f, **cols)
+
+
+def _write_csv(path, X, res, progress=None, rows: int = 50_000):
+    """The CSV, ``rows`` lines at a time (progress after each; Ctrl-C between them)."""
+    head = ",".join(list(V.NAMES) + [c for c, _ in _OUTPUT_COLUMNS])
+    fmt = ",".join(["%.6g"] * (V.N_VARS + 4) + ["%d", "%d", "%.6g", "%.6g"])
     cols = (
         [X[:, i] for i in range(V.N_VARS)]
         + [res[k] for k in ("distance", "x", "y", "flight_time")]
         + [res["landed"].astype(int), res["in_sector"].astype(int), res["max_height"], res["release_aoa_deg"]]
     )
-    fmt = ["%.6g"] * (V.N_VARS + 4) + ["%d", "%d", "%.6g", "%.6g"]
-    np.savetxt(path, np.column_stack(cols), delimiter=",", header=",".join(head), comments="", fmt=fmt)
+    n = len(X)
+    with open(path, "w") as f:
+        f.write(head + "\n")
+        for s in range(0, n, rows):
+            block = [c[s : s + rows].tolist() for c in cols]
+            f.write("\n".join(fmt % row for row in zip(*block)) + "\n")
+            if progress is not None:
+                progress(min(s + rows, n), n)
 
 
 def _write_plot(path, grids, res, n):
@@ -112,7 +142,7 @@ def _write_plot(path, grids, res, n):
 
 
 def run(args) -> int:
-    F.start_distributed(args)  # before anything starts the JAX backend
+    start_distributed(args)  # before anything starts the JAX backend
     base = F.design_from_args(args)
     cond = F.conditions_from_args(args)
     integ = F.integrator_from_args(args)
@@ -120,6 +150,13 @@ def run(args) -> int:
     V.validate_design(X, flags=True)
     if args.plot is not None and len(grids) != 2:
         raise InputError("--plot draws a heatmap of a two-variable --grid; give exactly two --grid flags")
+    from ..resources import check_memory
+
+    check_memory(
+        len(X) * (V.N_VARS + len(_FIELDS) + 8) * 8 + (1 << 20) * 3200,
+        f"{len(X):,} throws (their designs and results)",
+        "give a smaller --grid or --random",
+    )
     model = F.aero_from_args(args)
 
     import jax
@@ -133,20 +170,24 @@ def run(args) -> int:
             raise InputError(f"--devices = {args.devices}: valid range is [1, {len(jax.devices())}]")
         devices = jax.devices()[: args.devices]
     dtype = jnp.float64 if args.float64 else jnp.float32
-    with F.library_error("--chunk", args.chunk):
-        sim = make_batch_simulator(
-            cond, model, dtype=dtype, chunk=int(args.chunk), devices=devices, backend=args.backend, **integ.kwargs
-        )
+    backend = F.backend_from_args(args, devices=devices, chunk=args.chunk)
+    sim = make_batch_simulator(cond, model, dtype=dtype, backend=backend, **integ.kwargs)
     lead = jax.process_index() == 0  # every process computes; process 0 reports and writes
 
-    with Outputs() as outputs:
+    with Outputs(input_files(args)) as outputs:
         out = outputs.file("--out", args.out) if lead else None
         plot = outputs.file("--plot", args.plot, figure=True) if lead else None
-        fl = sim(X)
+        progress = Progress("sweep", "throws")
+        fl = sim.in_chunks(X, progress=progress)
+        progress.close()
         res = {k: np.asarray(getattr(fl, k)) for k in _FIELDS}
         n = len(X)
-        if out is not None:
-            _write_csv(out.tmp, X, res)
+        if out is not None and Path(args.out).suffix.lower() == ".npz":
+            _write_npz(out.tmp, X, res)
+        elif out is not None:
+            writing = Progress(f"writing {args.out}", "rows")
+            _write_csv(out.tmp, X, res, writing)
+            writing.close()
         if plot is not None:
             _write_plot(plot.tmp, grids, res, n)
         outputs.commit()
@@ -162,7 +203,7 @@ def run(args) -> int:
         if res["in_sector"].any()
         else None,
         "devices": sim.n_devices,
-        "backend": sim.backend,
+        "backend": sim.backend.name,
         "processes": jax.process_count(),
         "device_kind": jax.devices()[0].device_kind,
         "formulation": integ.formulation,
@@ -182,7 +223,7 @@ def run(args) -> int:
     if summary["best_distance_m"] is not None:
         print(f"best in-sector distance {summary['best_distance_m']:.2f} m")
     if out is not None:
-        print(f"csv  {out.path}")
+        print(f"out  {out.path}")
     if plot is not None:
         print(f"plot {plot.path}")
     return 0

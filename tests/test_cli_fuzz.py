@@ -17,7 +17,7 @@ import pytest
 from discus_jax import variables as V
 from discus_jax.cli import main
 
-N_CASES = 90
+N_CASES = 99  # 11 per command
 SEED = 20141215
 
 # Faults every command with the design / conditions / integrator / aero groups takes.
@@ -218,7 +218,63 @@ COMMANDS = {
             ["--resume", "{file}"],
         ],
     ),
+    "calibrate": (
+        ["calibrate", "--throws", "{throws_csv}", "--track", "{track_csv}", "--out", "{tmp}/cal"],
+        [
+            ["--throws", "{tmp}/nope.csv"],
+            ["--throws", "{binary}"],
+            ["--throws", "{latin1}"],
+            ["--throws", "{dir}"],
+            ["--throws", "{front_csv}"],
+            ["--throws", ""],
+            ["--track", "{back_track}"],
+            ["--track", "{ghost_track}"],
+            ["--track", "{binary}"],
+            ["--holdout", "0"],
+            ["--holdout", "5"],
+            ["--folds", "1"],
+            ["--holdout", "1", "--folds", "2"],
+            ["--basis", "0"],
+            ["--basis", "x"],
+            ["--coefficients", "cx"],
+            ["--prior-sd", "nan"],
+            ["--prior-sd", "0.1", "0.2"],
+            ["--sigma-track", "0"],
+            ["--sigma-landing", "-1"],
+            ["--nuisance", "spin=2"],
+            ["--nuisance", "r"],
+            ["--nuisance", "r=-1"],
+            ["--aoa-support", "50", "10"],
+            ["--dt", "nan"],
+            ["--max-steps", "0"],
+            ["--rho", "0"],
+            ["--il", "-1"],
+            ["--wind", "nan", "0", "0"],
+            ["--wind-profile", "log", "--roughness", "20"],
+            ["--aero-table", "{binary}"],
+            ["--aero-table", "{nocm}"],
+            ["--interp", "seo2014"],
+            ["--out", "{file}"],
+            ["--out", "{busy}"],
+            ["--out", "/proc/dj_out"],
+            ["--out", "{tmp}/missing/sub"],
+            ["--out", "{throws_csv}"],
+            ["--seed", "-1"],
+        ],
+    ),
 }
+
+def _throws_csv() -> str:
+    """calibrate's observations: two throws with landing points (the fixtures add their track, a track
+    whose t goes back and one of a throw the throws file lacks)."""
+    from discus_jax.calibration.data import THROW_DESIGN_COLUMNS
+
+    head = ["throw", *THROW_DESIGN_COLUMNS, "speed_mps", "release_x_m", "release_y_m", "release_z_m"]
+    rows = [
+        ["A", *(f"{v:g}" for v in V.SWEET_SPOT), "25", "1", "1", "-1.6", "70", "10"],
+        ["B", *(f"{v:g}" for v in V.design(gamma=30.0)), "25", "1", "1", "-1.6", "60", "5"],
+    ]
+    return "\n".join(",".join(r) for r in [[*head, "landing_x_m", "landing_y_m"], *rows]) + "\n"
 
 
 def fixtures(tmp):
@@ -236,7 +292,16 @@ def fixtures(tmp):
     (tmp / "short.json").write_text(json.dumps({"gamma": 30.0}))
     (tmp / "front.csv").write_text(",".join(V.NAMES) + "\n" + ",".join(str(v) for v in V.SWEET_SPOT) + "\n")
     (tmp / "bad.csv").write_text(",".join(V.NAMES[:-1]) + "\n" + ",".join(str(v) for v in V.SWEET_SPOT[:-1]) + "\n")
+    (tmp / "throws.csv").write_text(_throws_csv())
+    track = "throw,t_s,x_m,y_m,z_m\n"
+    (tmp / "track.csv").write_text(track + "A,0.1,3.5,1.5,-3\nA,0.2,6,,\nB,0.1,3.4,1.4,-2.5\n")
+    (tmp / "back.csv").write_text(track + "A,0.2,3.5,1.5,-3\nA,0.1,6,,\n")
+    (tmp / "ghost.csv").write_text(track + "Z,0.2,3.5,1.5,-3\n")
     return {
+        "throws_csv": str(tmp / "throws.csv"),
+        "track_csv": str(tmp / "track.csv"),
+        "back_track": str(tmp / "back.csv"),
+        "ghost_track": str(tmp / "ghost.csv"),
         "tmp": str(tmp),
         "dir": str(tmp / "adir"),
         "busy": str(tmp / "busy"),

@@ -80,6 +80,10 @@ def test_an_output_never_replaces_an_input(tmp_path, capsys):
     refused(capsys, tmp_path, ["refine", "--from", tmp_path / "refine.json", "--out", tmp_path], "--from")  # missing
     (tmp_path / "refine.json").write_text(d.read_text())
     refused(capsys, tmp_path, ["refine", "--from", tmp_path / "refine.json", "--out", tmp_path], "--out", "--from")
+    # calibrate writes into a new (or empty) folder: one holding its observations is refused
+    throws = tmp_path / "throws.csv"
+    throws.write_text("throw\n")
+    refused(capsys, tmp_path, ["calibrate", "--throws", throws, "--out", tmp_path], "--out", "not empty")
 
 
 def test_an_output_onto_a_device_or_fifo_is_refused(tmp_path, capsys):

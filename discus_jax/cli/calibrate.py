@@ -37,9 +37,9 @@ def register(sub):
         "report held-out prediction error and the directions the data do not constrain. docs/calibrate.md.",
     )
     d = p.add_argument_group("observations")
-    d.add_argument("--throws", type=Path, required=True, metavar="CSV", help="one row per throw: throw, the 14 design "
+    d.add_argument("--throws", type=F.path, required=True, metavar="CSV", help="one row per throw: throw, the 14 design "
                    "columns of pareto.csv, speed_mps, release_x_m/y/z, optional wind_x_mps/y/z, landing_x_m/y")  # fmt: skip
-    d.add_argument("--track", type=Path, default=None, metavar="CSV", help="tracked positions: throw,t_s,x_m,y_m,z_m")
+    d.add_argument("--track", type=F.path, default=None, metavar="CSV", help="tracked positions: throw,t_s,x_m,y_m,z_m")
     d.add_argument(
         "--sigma-landing", type=F.number, default=0.05, metavar="M", help="landing point noise sd [m] (0.05)"
     )

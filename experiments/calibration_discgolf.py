@@ -64,7 +64,7 @@ import numpy as np  # noqa: E402
 
 import discus_jax as dj  # noqa: E402
 from discus_jax import aero  # noqa: E402
-from discus_jax.calibrate.data import THROW_DESIGN_COLUMNS  # noqa: E402
+from discus_jax.calibration.data import THROW_DESIGN_COLUMNS  # noqa: E402
 from discus_jax.rotations import euler_to_quat, quat_to_dcm  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent

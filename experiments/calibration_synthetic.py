@@ -51,8 +51,8 @@ import numpy as np  # noqa: E402
 
 import discus_jax as dj  # noqa: E402
 from discus_jax import aero  # noqa: E402
-from discus_jax.calibrate.correction import fine_table  # noqa: E402
-from discus_jax.calibrate.data import THROW_DESIGN_COLUMNS  # noqa: E402
+from discus_jax.calibration.correction import fine_table  # noqa: E402
+from discus_jax.calibration.data import THROW_DESIGN_COLUMNS  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 RATIO = np.array([1 / 0.92, 1 / 0.94, 1 / 1.2])  # CD, CL, CM truth / shipped

@@ -264,6 +264,7 @@ COMMANDS = {
     ),
 }
 
+
 def _throws_csv() -> str:
     """calibrate's observations: two throws with landing points (the fixtures add their track, a track
     whose t goes back and one of a throw the throws file lacks)."""

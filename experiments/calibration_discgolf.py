@@ -38,10 +38,13 @@ frames, at equal times) and the landing frame:
 
 Usage::
 
-    python experiments/calibration_discgolf.py [--out DIR] [--quick]
+    python experiments/calibration_discgolf.py [--out DIR] [--quick] [--nuisance NAME=SD ...]
+    python experiments/calibration_discgolf.py --tables   # summary.md again from the stored summary.json
 
-writes ``summary.json``, ``summary.md``, ``discgolf.png`` and the calibration run (``run/``) into
-``experiments/results/calibration/discgolf/``.
+writes ``summary.json``, its table ``summary.md``, ``discgolf.png``, the calibration's inputs
+(``inputs/``) and its folder (``run/``) into ``--out`` (default
+``experiments/results/calibration/discgolf/``; ``discgolf_nuisance/`` holds the run with
+``--nuisance pitch=3 --nuisance roll=3``). ``--quick``: one LM step per fit, a smoke run.
 """
 
 from __future__ import annotations
@@ -50,6 +53,8 @@ import argparse
 import csv
 import json
 import os
+import re
+import shutil
 import subprocess
 import sys
 import time
@@ -61,13 +66,13 @@ jax.config.update("jax_enable_x64", True)
 
 import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
+from common import ROOT, TABLES_HELP, command, machine, md_table, num, rel, stored, table_line, write_markdown  # noqa: E402
 
 import discus_jax as dj  # noqa: E402
 from discus_jax import aero  # noqa: E402
 from discus_jax.calibration.data import THROW_DESIGN_COLUMNS  # noqa: E402
 from discus_jax.rotations import euler_to_quat, quat_to_dcm  # noqa: E402
 
-ROOT = Path(__file__).resolve().parent.parent
 DATA = ROOT / "experiments" / "data" / "shotshaper_disc_flights.json"
 SIZES = (50.0, 6.0, 20.0)  # D_FCA, R_MR, THK placeholders [mm]: a single-geometry table ignores them; I_L is given
 
@@ -266,22 +271,25 @@ def shotshaper_model(d, th):
 
 
 def run_calibrate(folder: Path, out: Path, cond: dj.Conditions, extra=()) -> dict:
+    """``discus-jax calibrate --folds 3`` (leave one throw out) on the written inputs, in a subprocess."""
     if out.exists():
-        for p in out.iterdir():
-            p.unlink()
-        out.rmdir()
+        shutil.rmtree(out)  # this script's own earlier run
     cmd = [
-        "/usr/bin/time", "-v", sys.executable, "-m", "discus_jax.cli", "calibrate",
-        "--throws", str(folder / "throws.csv"), "--track", str(folder / "track.csv"), "--aero-table", str(folder / "dd2_table.csv"),
+        sys.executable, "-m", "discus_jax.cli", "calibrate",
+        "--throws", rel(folder / "throws.csv"), "--track", rel(folder / "track.csv"), "--aero-table", rel(folder / "dd2_table.csv"),
         "--folds", "3", "--il", f"{cond.i_l:.6g}", "--rho", f"{cond.rho:g}", "--g", f"{cond.g:g}",
         "--wind-profile", "log", "--wind-height", f"{cond.wind_height:g}", "--roughness", f"{cond.roughness:g}",
-        "--sigma-track", "0.3", "--sigma-landing", "0.5", "--out", str(out), *extra,
+        "--sigma-track", "0.3", "--sigma-landing", "0.5", "--out", rel(out), *extra,
     ]  # fmt: skip
     t0 = time.perf_counter()
     p = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT, env={**os.environ, "PYTHONPATH": str(ROOT)})
     if p.returncode != 0:
         raise SystemExit(f"calibrate failed:\n{p.stdout}\n{p.stderr}")
-    return {"command": " ".join(cmd[2:]), "wall_s": time.perf_counter() - t0, "stdout": p.stdout.splitlines()}
+    return {
+        "command": "discus-jax " + " ".join(cmd[3:]),
+        "wall_s": time.perf_counter() - t0,
+        "stdout": p.stdout.splitlines(),
+    }
 
 
 def figure(path, d, unc, ss, held):
@@ -313,14 +321,60 @@ def figure(path, d, unc, ss, held):
     plt.close(fig)
 
 
-def main() -> None:
+def markdown(summary: dict) -> str:
+    """The figures of ``summary.json`` as markdown: per throw and median, the landing error and the
+    track RMS of the three models."""
+    models = (("uncalibrated", "dd2 as published"), ("calibrated_held_out", "calibrated, held out"),
+              ("shotshaper_reconstructed", "shotshaper's model (reconstructed)"))  # fmt: skip
+    rows = []
+    for tid, v in summary["per_throw"].items():
+        rows.append([tid, *(f"{v[k]['landing_error_m']:.2f} / {v[k]['track_rms_m']:.2f}" for k, _ in models)])
+    m = summary["median"]
+    rows.append(["**median**", *(f"**{m[k + '_landing_m']:.2f} / {m[k + '_track_rms_m']:.2f}**"
+                                  for k in ("uncalibrated", "calibrated_held_out", "shotshaper"))])  # fmt: skip
+    cal = summary["calibration"]
+    nc = cal.get("not_constrained_by_the_data") or []
+    short = [v["shotshaper_reconstructed"]["short_of_last_tracked_pct"] for v in summary["per_throw"].values()]
+    nuis = summary.get("nuisance") or re.findall(r"--nuisance=(\S+)", cal["command"])
+    lines = [
+        f"Three video-tracked disc-golf drives and the disc's CFD table (`{summary['data']}`; {summary['source']}; "
+        f"licence {summary['licence'].split('.')[0]}). Landing error / RMS of the horizontal track error [m], each model "
+        "against the tracked frames up to the landing frame; *calibrated, held out*: each throw predicted by the "
+        "calibration on the other two (`--folds 3`)"
+        + (f", with per-throw nuisance unknowns {', '.join(nuis)}" if nuis else "")
+        + ".",
+        "",
+        *md_table(["throw", *(label for _, label in models)], rows),
+        "",
+        f"The reconstruction of shotshaper's model lands {min(short):.0f}-{max(short):.0f} % short of the last "
+        "tracked points (its own example reports about 11-17 %). The calibration of all three throws: "
+        f"{cal['fit']['steps']} LM steps, {num(cal['wall_s'], '.0f')} s wall with the folds; "
+        f"{len(nc)} correction directions not constrained by the data.",
+        "",
+        table_line(
+            summary,
+            "python experiments/calibration_discgolf.py"
+            + (" --out experiments/results/calibration/discgolf_nuisance" if nuis else "")
+            + "".join(f" --nuisance {v}" for v in nuis),
+            None if summary.get("machine") else "made before the merge with the restructured package",
+        ),
+    ]
+    return "\n".join(lines)
+
+
+def main(argv=None) -> dict:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--out", type=Path, default=ROOT / "experiments" / "results" / "calibration" / "discgolf")
     ap.add_argument("--quick", action="store_true", help="one LM step per fit (a smoke run)")
     ap.add_argument(
         "--nuisance", action="append", default=[], metavar="NAME=SD", help="passed to calibrate (per-throw unknowns)"
     )
-    a = ap.parse_args()
+    ap.add_argument("--tables", action="store_true", help=TABLES_HELP)
+    a = ap.parse_args(argv)
+    if a.tables:
+        summary = stored(a.out / "summary.json", "calibration_discgolf.py")
+        print(f"wrote {write_markdown(a.out / 'summary.md', markdown(summary))}")
+        return summary
     d = load()
     a.out.mkdir(parents=True, exist_ok=True)
     cond = write_inputs(d, a.out / "inputs")
@@ -379,11 +433,16 @@ def main() -> None:
             "fit": doc["fit"],
             "not_constrained_by_the_data": doc["posterior"]["not_constrained_by_the_data"],
         },  # fmt: skip
+        "nuisance": list(a.nuisance),
         "load_1min": os.getloadavg()[0],
+        "command": command(__file__, argv),
+        "machine": machine(),
     }
-    (a.out / ("summary_quick.json" if a.quick else "summary.json")).write_text(json.dumps(result, indent=1))
-    figure(a.out / ("discgolf_quick.png" if a.quick else "discgolf.png"), d, unc, ss, held)
+    (a.out / "summary.json").write_text(json.dumps(result, indent=1) + "\n")
+    write_markdown(a.out / "summary.md", markdown(result))
+    figure(a.out / "discgolf.png", d, unc, ss, held)
     print(json.dumps(result["median"], indent=1))
+    return result
 
 
 if __name__ == "__main__":

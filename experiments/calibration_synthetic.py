@@ -24,9 +24,12 @@ against the truth over the AoA the flights visit, at the sweet-spot geometry.
 Usage::
 
     python experiments/calibration_synthetic.py [--quick] [--out DIR] [--regenerate]
+    python experiments/calibration_synthetic.py --tables   # summary.md again from the stored summary.json
 
-``--quick``: 8 throws (6 + 2 held out), for the smoke test. The generated throws are kept in
-``DIR/data/`` and reused unless ``--regenerate``.
+writes ``summary.json``, its table ``summary.md``, ``coefficients.png``, the generated throws
+(``data/``, reused unless ``--regenerate``) and the calibration's folder (``run/``) into ``--out``
+(default ``experiments/results/calibration/synthetic/``). ``--quick``: 6 throws (4 + 2 held out),
+at most 3 LM steps, a smoke run.
 """
 
 from __future__ import annotations
@@ -35,8 +38,8 @@ import argparse
 import csv
 import json
 import os
-import platform
 import re
+import shutil
 import subprocess
 import sys
 import time
@@ -48,13 +51,13 @@ jax.config.update("jax_enable_x64", True)
 
 import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
+from common import ROOT, TABLES_HELP, command, machine, md_table, num, rel, stored, table_line, write_markdown  # noqa: E402
 
 import discus_jax as dj  # noqa: E402
 from discus_jax import aero  # noqa: E402
 from discus_jax.calibration.correction import fine_table  # noqa: E402
 from discus_jax.calibration.data import THROW_DESIGN_COLUMNS  # noqa: E402
 
-ROOT = Path(__file__).resolve().parent.parent
 RATIO = np.array([1 / 0.92, 1 / 0.94, 1 / 1.2])  # CD, CL, CM truth / shipped
 NOISE = 0.05  # m
 
@@ -114,27 +117,13 @@ def generate(folder: Path, n: int, seed: int) -> dict:
     return {"throws": n, "track_points": len(trows), "generate_s": time.perf_counter() - t0}
 
 
-def machine() -> dict:
-    model = ""
-    try:
-        model = next(ln.split(":", 1)[1].strip() for ln in open("/proc/cpuinfo") if ln.startswith("model name"))
-    except (OSError, StopIteration):
-        pass
-    flags = open("/proc/cpuinfo").read() if os.path.exists("/proc/cpuinfo") else ""
-    isa = "AVX-512" if "avx512f" in flags else ("AVX2" if "avx2" in flags else "SSE")
-    return {
-        "cpu": model or platform.processor(),
-        "vector_isa": isa,
-        "cores": os.cpu_count(),
-        "load_1min": os.getloadavg()[0],
-    }
-
-
-def run_cli(data: Path, out: Path, holdout: int) -> dict:
+def run_cli(data: Path, out: Path, holdout: int, extra=()) -> dict:
+    """``discus-jax calibrate`` on the generated throws, in a subprocess under ``/usr/bin/time -v`` (the
+    wall time from outside: start, compilation, fit, outputs), the 1-minute load before and after."""
     cmd = [
         "/usr/bin/time", "-v", sys.executable, "-m", "discus_jax.cli", "calibrate",
-        "--throws", str(data / "throws.csv"), "--track", str(data / "track.csv"),
-        "--holdout", str(holdout), "--seed", "0", "--out", str(out),
+        "--throws", rel(data / "throws.csv"), "--track", rel(data / "track.csv"),
+        "--holdout", str(holdout), "--seed", "0", "--out", rel(out), *extra,
     ]  # fmt: skip
     load0 = os.getloadavg()[0]
     p = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT, env={**os.environ, "PYTHONPATH": str(ROOT)})
@@ -145,7 +134,7 @@ def run_cli(data: Path, out: Path, holdout: int) -> dict:
     wall = 3600 * int(m.group(1) or 0) + 60 * int(m.group(2)) + float(m.group(3))
     user = float(re.search(r"User time \(seconds\): ([\d.]+)", p.stderr).group(1))  # pyright: ignore[reportOptionalMemberAccess]
     rss = int(re.search(r"Maximum resident set size \(kbytes\): (\d+)", p.stderr).group(1))  # pyright: ignore[reportOptionalMemberAccess]
-    return {"command": " ".join(cmd[2:]), "wall_s": wall, "user_s": user, "max_rss_mb": rss / 1024, "load_1min_before": load0,
+    return {"command": "discus-jax " + " ".join(cmd[6:]), "wall_s": wall, "user_s": user, "max_rss_mb": rss / 1024, "load_1min_before": load0,
             "load_1min_after": os.getloadavg()[0], "stdout": p.stdout.splitlines()}  # fmt: skip
 
 
@@ -205,33 +194,84 @@ def figure(path: Path, a, c, doc) -> None:
     plt.close(fig)
 
 
-def main() -> None:
+def markdown(summary: dict) -> str:
+    """The figures of ``summary.json`` as markdown: held-out errors before and after against the
+    issue's targets, the wall time, the recovered coefficients."""
+    th, cal, land, trk = (
+        summary["throws"],
+        summary["calibration"],
+        summary["held_out_landing_m"],
+        summary["held_out_track_rms_m"],
+    )
+    tg = summary["targets"]
+    ok = lambda b: "met" if b else "**missed**"  # noqa: E731
+    rows = [
+        ["held-out median landing error [m]", num(land["uncalibrated_median"], ".3f"), num(land["calibrated_median"], ".3f"),
+         f"<= 0.25 m: {ok(tg['held_out_median_le_0.25_m'])}; <= 1/4 of uncalibrated (x{land['ratio']:.2f}): "
+         f"{ok(tg['held_out_le_quarter_of_uncalibrated'])}"],
+        ["held-out median track RMS [m]", num(trk["uncalibrated_on_held_out_m"], ".3f"), num(trk["held_out_m"], ".3f"), ""],
+        ["in-sample median track RMS [m]", num(trk["uncalibrated_on_calibrating_m"], ".3f"), num(trk["in_sample_m"], ".3f"), ""],
+    ]  # fmt: skip
+    coef = [
+        [c.upper(), f"{v['shipped_rms_error']:.4f} / {v['shipped_max_abs_error']:.4f}",
+         f"{v['calibrated_rms_error']:.4f} / {v['calibrated_max_abs_error']:.4f}"]
+        for c, v in summary["coefficients_over_visited_aoa"].items()
+    ]  # fmt: skip
+    lo, hi = summary["aoa_visited_deg"]
+    fit = summary["fit"]
+    load = f"{cal['load_1min_before']:.1f}" + (f" / {cal['load_1min_after']:.1f}" if "load_1min_after" in cal else "")
+    nc = summary["not_constrained_by_the_data"]
+    lines = [
+        f"{th['calibrating']} calibrating and {th['held_out']} held-out throws flown by the diffrax reference through "
+        f"a truth the calibration never sees ({summary['truth']}); landing points and {th['track_hz']} Hz tracks "
+        f"with {100 * th['noise_m']:g} cm noise; the shipped table calibrated (`--holdout {th['held_out']}`).",
+        "",
+        *md_table(["", "uncalibrated (shipped)", "calibrated", "target"], rows),
+        "",
+        f"Recovered coefficients against the truth at the sweet-spot geometry over the |AoA| the flights visit "
+        f"({lo:.1f}-{hi:.1f}°), RMS / max |error|:",
+        "",
+        *md_table(["coefficient", "shipped", "calibrated"], coef),
+        "",
+        f"The calibration: {fit['steps']} Levenberg-Marquardt steps at a fixed {1e3 * fit['step_s']:g} ms step, "
+        f"{cal['wall_s']:.1f} s wall from outside (`time`, start and compilation included; target <= 120 s: "
+        f"{ok(tg['wall_le_120_s'])}), {cal['user_s']:.1f} s user, {cal['max_rss_mb']:.0f} MB; 1-minute load "
+        f"{load} (before / after; the machine is shared). "
+        + (f"{len(nc)} correction directions not constrained by the data." if nc else "Every correction direction is constrained by the data."),
+        "",
+        table_line(summary, "python experiments/calibration_synthetic.py"),
+    ]  # fmt: skip
+    return "\n".join(lines)
+
+
+def main(argv=None) -> dict:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--quick", action="store_true", help="6 throws (4 + 2 held out), at most 3 LM steps")
     ap.add_argument("--out", type=Path, default=ROOT / "experiments" / "results" / "calibration" / "synthetic")
-    ap.add_argument("--regenerate", action="store_true")
-    ap.add_argument("--seed", type=int, default=1)
-    a = ap.parse_args()
-    n, held = (8, 2) if a.quick else (40, 10)
+    ap.add_argument("--regenerate", action="store_true", help="fly the throws again (default: reuse DIR/data)")
+    ap.add_argument("--seed", type=int, default=1, help="the releases' and the noise's seed (1)")
+    ap.add_argument("--tables", action="store_true", help=TABLES_HELP)
+    a = ap.parse_args(argv)
+    if a.tables:
+        summary = stored(a.out / "summary.json", "calibration_synthetic.py")
+        print(f"wrote {write_markdown(a.out / 'summary.md', markdown(summary))}")
+        return summary
+    n, held = (6, 2) if a.quick else (40, 10)
     data = a.out / "data"
     gen = None
     if a.regenerate or not (data / "throws.csv").exists():
         gen = generate(data, n, a.seed)
     run_dir = a.out / "run"
     if run_dir.exists():
-        for p in run_dir.iterdir():
-            p.unlink()
-        run_dir.rmdir()
-    mach = machine()
-    timing = run_cli(data, run_dir, held)
+        shutil.rmtree(run_dir)  # this script's own earlier run
+    timing = run_cli(data, run_dir, held, ("--max-steps", "3") if a.quick else ())
     doc = json.loads((run_dir / "calibration.json").read_text())
     coef, grid, curves = coefficient_errors(run_dir, doc["aoa_visited_deg"])
     s = doc["summary"]["landing"]
-    result = {
-        "truth": "shipped table resampled to 1 deg, CD/0.92, CL/0.94, CM/1.2 (the seed's CFD/EFD statements)",
+    summary = {
+        "truth": "the shipped table resampled to 1°, CD/0.92, CL/0.94, CM/1.2 (the seed's CFD/EFD statements)",
         "throws": {"calibrating": n - held, "held_out": held, "track_hz": 10, "noise_m": NOISE},
         "generation": gen,
-        "machine": mach,
         "calibration": {k: v for k, v in timing.items() if k != "stdout"},
         "calibrate_output": timing["stdout"],
         "held_out_landing_m": {
@@ -249,17 +289,18 @@ def main() -> None:
         "aoa_visited_deg": doc["aoa_visited_deg"],
         "not_constrained_by_the_data": doc["posterior"]["not_constrained_by_the_data"],
         "fit": doc["fit"],
+        "command": command(__file__, argv),
+        "machine": machine(),
     }
     a.out.mkdir(parents=True, exist_ok=True)
-    name = "summary_quick" if a.quick else "summary"
-    (a.out / f"{name}.json").write_text(json.dumps(result, indent=1))
-    figure(a.out / ("coefficients_quick.png" if a.quick else "coefficients.png"), grid, curves, doc)
+    (a.out / "summary.json").write_text(json.dumps(summary, indent=1) + "\n")
+    write_markdown(a.out / "summary.md", markdown(summary))
+    figure(a.out / "coefficients.png", grid, curves, doc)
+    print(json.dumps({k: summary[k] for k in ("held_out_landing_m", "targets")}, indent=1))
     print(
-        json.dumps({k: result[k] for k in ("held_out_landing_m", "targets", "coefficients_over_visited_aoa")}, indent=1)
+        f"calibrate: {timing['wall_s']:.1f} s wall, {timing['user_s']:.1f} s user, load {timing['load_1min_before']:.1f}"
     )
-    print(
-        f"calibrate: {timing['wall_s']:.1f} s wall, {timing['user_s']:.1f} s user, load {mach['load_1min']:.1f} ({mach['cpu']}, {mach['vector_isa']})"
-    )
+    return summary
 
 
 if __name__ == "__main__":

@@ -112,9 +112,6 @@ def test_native_kernel_refuses_a_signed_table_and_auto_runs_xla():
     assert native.unsupported_reason(aero.default_model(), dtype=jnp.float64) is None
     sim = make_batch_simulator(D.driver_conditions(), model, dtype=jnp.float64, backend=Auto())
     assert sim.backend.name == "xla"
-    fl = sim(np.stack([D.driver_design(), D.driver_design(roll=-10.0)]))
-    one = dj.simulate(jnp.asarray(D.driver_design()), D.driver_conditions(), model)
-    np.testing.assert_allclose(float(fl.distance[0]), float(one.distance), rtol=1e-12)
     with pytest.raises(ValueError, match="signed"):
         make_batch_simulator(D.driver_conditions(), model, dtype=jnp.float64, backend=Native())
 

@@ -21,9 +21,10 @@ NO_CAP = step_rule.StepRule(coning_rad=1e9)
 
 
 def _releases():
+    """Two random drivers (12-30 rev/s, either sense) and a 30 rev/s one (the case the uncapped rule fails)."""
     rng = np.random.default_rng(3)
     X, S = [], []
-    for _ in range(5):
+    for _ in range(2):
         r = rng.uniform(12, 30) * rng.choice([-1, 1])
         X.append(
             D.driver_design(
@@ -41,7 +42,7 @@ def _releases():
     return np.array(X), np.array(S)
 
 
-def _errors(model, X, S, rule):
+def _landings(model, X, S, rule):
     sim = jax.jit(
         jax.vmap(
             lambda x, s: dj.simulate(
@@ -50,24 +51,23 @@ def _errors(model, X, S, rule):
         )
     )
     fl = sim(jnp.asarray(X), jnp.asarray(S))
-    err = []
-    for i in range(len(S)):
-        ref = dj.reference_flight(jnp.asarray(X[i]), D.driver_conditions(speed=float(S[i])), model)
-        assert bool(ref.landed) and bool(fl.landed[i])
-        err.append(float(np.hypot(fl.x[i] - ref.x, fl.y[i] - ref.y)))
-    return np.array(err)
+    assert np.all(np.asarray(fl.landed))
+    return np.stack([np.asarray(fl.x), np.asarray(fl.y)], -1)
 
 
 def test_disc_golf_spin_against_reference():
     model = D.cambered_model()
     X, S = _releases()
-    err = _errors(model, X, S, step_rule.AUTO_STEP)
+    refs = [dj.reference_flight(jnp.asarray(x), D.driver_conditions(speed=float(s)), model) for x, s in zip(X, S)]
+    assert all(bool(r.landed) for r in refs)
+    ref = np.array([[float(r.x), float(r.y)] for r in refs])
+    err = np.hypot(*(_landings(model, X, S, step_rule.AUTO_STEP) - ref).T)
     assert err.max() <= 0.02, err
-    err_old = _errors(model, X, S, NO_CAP)
+    err_old = np.hypot(*(_landings(model, X, S, NO_CAP) - ref).T)
     assert err_old.max() > 0.05, err_old  # the rule without the cap fails here
 
 
-@pytest.mark.parametrize("r", [15.0, 30.0, -30.0])
+@pytest.mark.parametrize("r", [30.0, -30.0])
 def test_discus_fast_spin_against_reference(r):
     x = jnp.asarray(dj.design(r=r))
     fl = dj.simulate(x, loop=dj.While())

@@ -163,6 +163,8 @@ class Implement:
         return lo, hi
 
 
+#: The World Athletics discus classes by name (men, u20-men, u18-men, women: mass, diameter and thickness
+#: ranges of the rules; :data:`ALIASES` for the other names).
 IMPLEMENTS: dict[str, Implement] = {
     imp.name: imp
     for imp in (

@@ -20,6 +20,7 @@ OUT = Path(__file__).resolve().parent / "api.md"
 #: Home module -> section title, in the order of the package's data flow.
 SECTIONS = {
     "discus_jax.variables": "Table 1: the 14 variables and the conditions",
+    "discus_jax.implements": "Implements: the World Athletics discus classes",
     "discus_jax.aero": "Aerodynamics (eq 16)",
     "discus_jax.solvers": "Solvers",
     "discus_jax.step_rule": "The per-throw step",
@@ -35,6 +36,7 @@ SECTIONS = {
     "discus_jax.optimization": "Optimization runs",
     "discus_jax.refinement": "Gradient refinement",
     "discus_jax.sensitivities": "Sensitivities",
+    "discus_jax.calibration": "Calibration to observed throws",
 }
 
 

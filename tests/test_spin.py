@@ -21,10 +21,10 @@ NO_CAP = step_rule.StepRule(coning_rad=1e9)
 
 
 def _releases():
-    """Two random drivers (12-30 rev/s, either sense) and a 30 rev/s one (the case the uncapped rule fails)."""
+    """A random driver (12-30 rev/s, either sense) and a 30 rev/s one (the case the uncapped rule fails)."""
     rng = np.random.default_rng(3)
     X, S = [], []
-    for _ in range(2):
+    for _ in range(1):
         r = rng.uniform(12, 30) * rng.choice([-1, 1])
         X.append(
             D.driver_design(

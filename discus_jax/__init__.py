@@ -27,6 +27,8 @@ flowing one way from a release to a front:
 * :mod:`~discus_jax.optimization` – runs: ``optimize`` (in memory), ``run_optimization`` (a folder)
 * :mod:`~discus_jax.refinement` – gradient refinement through the trajectory (optax)
 * :mod:`~discus_jax.sensitivities` – per-variable gradient, error losses and variance shares
+* :mod:`~discus_jax.calibration` – aerodynamic corrections identified from observed throws (``calibrate``)
+* :mod:`~discus_jax.implements` – the World Athletics discus classes
 * :mod:`~discus_jax.cli` – the ``discus-jax`` command line
 """
 
@@ -44,7 +46,9 @@ from .aero import (
     load_table,
 )
 from .batch import XLA, Auto, Backend, BatchSimulator, Native, make_batch_simulator
+from .calibration import calibrate
 from .flight import Flight, Trajectory
+from .implements import IMPLEMENTS, implement
 from .native import native_available
 from .objectives import sweet_spot_index
 from .optimization import AeroSpec, Front, OptimizeConfig, optimize, run_optimization
@@ -109,6 +113,7 @@ __all__ = [
     "Blended",
     "BodyRK4",
     "Bootstrap",
+    "calibrate",
     "Chebyshev",
     "Conditions",
     "default_model",
@@ -124,6 +129,8 @@ __all__ = [
     "Front",
     "GA_HIGH",
     "GA_LOW",
+    "implement",
+    "IMPLEMENTS",
     "InertialLawsonRK4",
     "init_distributed",
     "InputError",

@@ -79,13 +79,14 @@ class Backend(abc.ABC):
     name: ClassVar[str]
 
     @abc.abstractmethod
-    def why_not(self, aero: _aero.AeroModel, solver: Solver, dtype) -> str | None:
-        """None if this backend runs the configuration here, else why not (a sentence)."""
+    def why_not(self, aero: _aero.AeroModel, solver: Solver, dtype, conditions: Conditions | None = None) -> str | None:
+        """None if this backend runs the configuration here, else why not (a sentence);
+        ``conditions``, when given, are checked too (a wind profile the kernel does not blow)."""
 
-    def resolve(self, aero: _aero.AeroModel, solver: Solver, dtype) -> Backend:
+    def resolve(self, aero: _aero.AeroModel, solver: Solver, dtype, conditions: Conditions | None = None) -> Backend:
         """The concrete backend that runs this configuration: ``self``, or ``ValueError`` saying
         why it cannot (:class:`Auto` chooses instead)."""
-        why = self.why_not(aero, solver, dtype)
+        why = self.why_not(aero, solver, dtype, conditions)
         if why:
             raise ValueError(f"backend {self!r}: {why}")
         return self
@@ -128,7 +129,7 @@ class XLA(Backend):
         """The 1-D mesh (axis ``"batch"``) the throws are split over."""
         return sharding.batch_mesh(self.devices)
 
-    def why_not(self, aero, solver, dtype) -> str | None:
+    def why_not(self, aero, solver, dtype, conditions=None) -> str | None:
         return None
 
     def flights(self, x, conditions, aero, *, solver, t_max) -> Flight:
@@ -162,13 +163,14 @@ class Native(Backend):
         if t is not None and (isinstance(t, bool) or not isinstance(t, int) or t < 1):
             raise ValueError(f"threads = {t!r}: valid values are integers >= 1, or None (one per core)")
 
-    def why_not(self, aero, solver, dtype) -> str | None:
-        return _native.unsupported_reason(aero, solver=solver, dtype=dtype) or _native.unavailable_reason(dtype)
+    def why_not(self, aero, solver, dtype, conditions=None) -> str | None:
+        why = _native.unsupported_reason(aero, solver=solver, dtype=dtype, conditions=conditions)
+        return why or _native.unavailable_reason(dtype)
 
-    def resolve(self, aero, solver, dtype) -> Backend:
+    def resolve(self, aero, solver, dtype, conditions=None) -> Backend:
         """``self``; ``ValueError`` for a configuration the kernel does not integrate, and
         :class:`~discus_jax.native.NativeUnavailable` (saying why) where it does not build."""
-        why = _native.unsupported_reason(aero, solver=solver, dtype=dtype)
+        why = _native.unsupported_reason(aero, solver=solver, dtype=dtype, conditions=conditions)
         if why:
             raise ValueError(f"backend {self!r}: {why}")
         _native.build.load(np.dtype(dtype).name)
@@ -195,11 +197,11 @@ class Auto(Backend):
     native: Native = Native()
     name: ClassVar[str] = "auto"
 
-    def why_not(self, aero, solver, dtype) -> str | None:
+    def why_not(self, aero, solver, dtype, conditions=None) -> str | None:
         return None
 
-    def resolve(self, aero, solver, dtype) -> Backend:
-        why = _native.unsupported_reason(aero, solver=solver, dtype=dtype)
+    def resolve(self, aero, solver, dtype, conditions=None) -> Backend:
+        why = _native.unsupported_reason(aero, solver=solver, dtype=dtype, conditions=conditions)
         if why or jax.default_backend() != "cpu":
             return self.xla
         reason = _native.unavailable_reason(dtype)
@@ -213,7 +215,7 @@ class Auto(Backend):
         return self.native
 
     def flights(self, x, conditions, aero, *, solver, t_max) -> Flight:
-        return self.resolve(aero, solver, x.dtype).flights(x, conditions, aero, solver=solver, t_max=t_max)
+        return self.resolve(aero, solver, x.dtype, conditions).flights(x, conditions, aero, solver=solver, t_max=t_max)
 
     def compile(self, fn: Callable) -> Callable:
         raise TypeError("Auto() is resolved for a configuration first (Auto().resolve(aero, solver, dtype))")
@@ -315,7 +317,7 @@ def make_batch_simulator(
     solver = (DEFAULT_SOLVER if solver is None else solver).check()
     check_steps(solver, t_max)
     dtype = np.dtype(dtype)
-    chosen = backend.resolve(aero, solver, dtype)
+    chosen = backend.resolve(aero, solver, dtype, conditions)
     run = chosen.compile(lambda xb: chosen.flights(xb, conditions, aero, solver=solver, t_max=t_max))
 
     def call(x) -> Flight:

@@ -370,7 +370,7 @@ def make_robust_evaluator(
         aero = default_aero()
     solver = (DEFAULT_SOLVER if solver is None else solver).check()
     dtype = np.dtype(dtype)
-    chosen = backend.resolve(aero, solver, dtype)
+    chosen = backend.resolve(aero, solver, dtype, conditions)
 
     def evaluate_fn(x, key) -> Robustness:
         x = jnp.asarray(x, dtype)

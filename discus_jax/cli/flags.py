@@ -8,7 +8,9 @@ group         flags                    library object
 ============  =======================  ==============================================
 design        ``--gamma`` .. ``--w``   ``float[14]`` design, Table 1 units
               (``--from FILE --row K``)
+              (``--implement NAME``: :mod:`~discus_jax.cli.implement`)
 conditions    ``--speed`` .. ``--il``  :class:`~discus_jax.variables.Conditions`
+              ``--wind-profile`` ...
 aero          ``--aero-table`` ...     :class:`~discus_jax.aero.AeroModel`
 integrator    ``--formulation`` ...    the integrator keywords of ``simulate``
 backend       ``--backend``            :class:`~discus_jax.batch.Backend` object
@@ -39,6 +41,7 @@ from ..solvers import FORMULATIONS, BodyRK4, Solver, solver_from_spec
 from ..throw import DEFAULT_T_MAX, check_steps, check_t_max
 from ..variables import InputError
 from .designs import design_from_file, designs_from_csv
+from .implement import add_implement_flag, apply_implement
 
 __all__ = [
     "number",
@@ -52,6 +55,8 @@ __all__ = [
     "design_from_file",
     "designs_from_csv",
     "add_condition_flags",
+    "add_wind_profile_flags",
+    "wind_profile_from_args",
     "add_aero_flags",
     "add_integrator_flags",
     "add_backend_flag",
@@ -155,6 +160,7 @@ def add_design_flags(p: argparse.ArgumentParser, defaults=V.SWEET_SPOT, *, sourc
         )
         p.add_argument("--row", type=whole, default=None, metavar="K", help="row of pareto.csv (0 = first data row)")
     g = p.add_argument_group("design variables (Table 1 units; default: the seed's sweet spot, Table 2)")
+    add_implement_flag(g)
     for var, d in zip(V.VARIABLES, defaults):
         g.add_argument(
             var.flag,
@@ -175,8 +181,10 @@ def design_from_args(args) -> np.ndarray:
     """Design flags (and ``--from`` / ``--row`` where the command has them) -> ``float[14]`` (Table 1 units).
 
     Checked by :func:`~discus_jax.variables.validate_design`; with ``--from``, the design
-    flags given explicitly (``args.argv``) replace the file's values.
+    flags given explicitly (``args.argv``) replace the file's values; ``--implement`` sets the
+    equipment flags not given explicitly.
     """
+    apply_implement(args)
     path, row = getattr(args, "from_file", None), getattr(args, "row", None)
     if path is None:
         if row is not None:
@@ -221,6 +229,29 @@ def add_condition_flags(p: argparse.ArgumentParser):
         default=None,
         help="I_L about a diameter [kg m^2] (default: 0.5 I_T + m THK^2/12)",
     )
+    add_wind_profile_flags(g)
+
+
+def add_wind_profile_flags(g):
+    """``--wind-profile constant|log``, ``--wind-height H``, ``--roughness Z0`` (:class:`~discus_jax.variables.Conditions`)."""
+    c = V.Conditions()
+    g.add_argument(
+        "--wind-profile",
+        choices=V.WIND_PROFILES,
+        default=c.wind_profile,
+        help="constant: --wind at every height (default); log: --wind at --wind-height above ground, "
+        "u(h) = u ln(h/z0)/ln(H/z0), none below --roughness",
+    )
+    g.add_argument("--wind-height", type=number, default=c.wind_height, metavar="H",
+                   help=f"height of --wind with --wind-profile log [m] (default {c.wind_height:g})")  # fmt: skip
+    g.add_argument("--roughness", type=number, default=c.roughness, metavar="Z0",
+                   help=f"roughness length z0 of the log profile [m] (default {c.roughness:g}: short grass)")  # fmt: skip
+
+
+def wind_profile_from_args(args) -> dict:
+    """The wind-profile flags as :class:`~discus_jax.variables.Conditions` keywords."""
+    return {"wind_profile": str(args.wind_profile), "wind_height": float(args.wind_height),
+            "roughness": float(args.roughness)}  # fmt: skip
 
 
 def conditions_from_args(args) -> V.Conditions:
@@ -235,6 +266,7 @@ def conditions_from_args(args) -> V.Conditions:
         wind=(wx, wy, wz),
         sector_deg=float(args.sector),
         i_l=float("nan") if args.il is None else float(args.il),
+        **wind_profile_from_args(args),
     )
     return c.validate(flags=True)
 
@@ -294,6 +326,7 @@ def aero_from_args(args):
         raise InputError(
             f"--falling-table = {args.falling_table}: the falling branch is read only with --hysteresis; add it or drop the table"
         )
+    apply_implement(args)
     return aero.default_model(
         method=args.interp,
         hysteresis=bool(args.hysteresis),

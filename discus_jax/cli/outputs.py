@@ -85,6 +85,8 @@ INPUT_FLAGS = {
     "--falling-table": "falling_table",
     "--from": "from_file",
     "--front": "front",
+    "--throws": "throws",
+    "--track": "track",
 }
 
 

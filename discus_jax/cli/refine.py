@@ -23,6 +23,7 @@ from .. import variables as V
 from ..provenance import versions
 from ..variables import InputError
 from . import flags as F
+from .implement import implement_box
 from .outputs import Outputs, check_new_folder, input_files, number_or_none
 
 __all__ = ["register", "run"]
@@ -222,6 +223,9 @@ def settings_doc(args, cfg, cond, model, integ, n_fresh) -> dict:
             "wind": list(cond.wind),
             "sector_deg": cond.sector_deg,
             "i_l": number_or_none(cond.i_l),
+            "wind_profile": cond.wind_profile,
+            "wind_height": cond.wind_height,
+            "roughness": cond.roughness,
         },
         "aero": {"table": str(model.table.source), "interp": args.interp, "enabled": not args.no_aero},
     }
@@ -240,7 +244,7 @@ def run(args) -> int:
     n_fresh = fresh_samples_from_args(args)
     check_refine_memory(cfg, n_fresh)
     fixed = fixed_from_args(args)
-    R.GA_BOX.check(x0, fixed)
+    implement_box(args).check(x0, fixed)
     check_new_folder("--out", Path(args.out))
     model = F.aero_from_args(args)
     with out_files(args, ("refine.json", "refine.png")) as (outs, (json_out, png_out)):
@@ -273,7 +277,7 @@ def _refine(args, x0, cond, integ, cfg, n_fresh, fixed, model, json_out, png_out
             f"g1 {aux['g1']:7.3f} m  |grad| {aux['grad_norm']:9.3g}{extra}{nl}"
         )
 
-    res = R.refine(x0, cond, model, cfg, fixed=fixed, progress=progress)
+    res = R.refine(x0, cond, model, cfg, fixed=fixed, progress=progress, box=implement_box(args))
     say(
         f"in sample: J {res.history.value[0]:.4f} -> {res.history.value[res.best_step]:.4f} m "
         f"(best at step {res.best_step}); {res.trajectories:,} trajectories, {res.wall_s:.1f} s "

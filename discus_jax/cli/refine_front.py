@@ -21,6 +21,7 @@ from ..objectives import HV_REF
 from ..provenance import versions
 from ..variables import InputError
 from . import flags as F
+from .implement import implement_box
 from .outputs import check_new_folder, number_or_none
 from .refine import (
     check_refine_memory,
@@ -66,9 +67,10 @@ def run_polish(args) -> int:
     n_fresh = fresh_samples_from_args(args)
     check_refine_memory(cfg, n_fresh, members=len(X))
     fixed = fixed_from_args(args)
+    box = implement_box(args)
     for j, x in enumerate(X):
         try:
-            R.GA_BOX.check(x, fixed)
+            box.check(x, fixed)
         except InputError as e:
             raise InputError(f"--front = {args.front}: row {j}: {e}") from None
     check_new_folder("--out", Path(args.out))
@@ -93,7 +95,7 @@ def _polish(args, X, cond, integ, cfg, n_fresh, fixed, model, json_out, png_out)
         if not args.quiet:
             print(f"step {s + 1:4d}/{cfg.steps}  J mean {np.mean(v):8.5f}  min {np.min(v):8.5f}  max {np.max(v):8.5f}")
 
-    res = R.polish_front(X, cond, model, cfg, fixed=fixed, progress=progress)
+    res = R.polish_front(X, cond, model, cfg, fixed=fixed, progress=progress, box=implement_box(args))
     sim = F.batch_simulator(integ, cond, model)
     _, fresh_key = R.refine_keys(cfg.seed)
     t0 = time.perf_counter()

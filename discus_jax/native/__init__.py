@@ -91,14 +91,19 @@ def native_available(dtype=jnp.float32) -> bool:
     return unavailable_reason(dtype) is None
 
 
-def unsupported_reason(aero: _aero.AeroModel, *, solver: Solver | None = None, dtype=jnp.float32):
+def unsupported_reason(
+    aero: _aero.AeroModel, *, solver: Solver | None = None, dtype=jnp.float32, conditions: Conditions | None = None
+):
     """None if the native kernel integrates this configuration, else why not (a string).
 
     It integrates :class:`~discus_jax.solvers.InertialLawsonRK4` with any fixed step or
     step rule, and any aerodynamic model whose prepared curve is a node table over AoA
     (linear, or with the spline's second derivatives), with or without stall hysteresis,
-    or vacuum.
+    or vacuum, from a symmetric table (AoA 0..90), under a constant wind (``conditions``,
+    when given: not the log profile).
     """
+    if conditions is not None and conditions.wind_profile != "constant":
+        return f"wind profile {conditions.wind_profile!r}: the native kernel blows a constant wind"
     solver = DEFAULT_SOLVER if solver is None else solver
     if not isinstance(solver, InertialLawsonRK4):
         return f"solver {solver!r}: the native kernel integrates InertialLawsonRK4 only"
@@ -106,6 +111,8 @@ def unsupported_reason(aero: _aero.AeroModel, *, solver: Solver | None = None, d
         return f"dtype {np.dtype(dtype).name}: the native kernel has float32 and float64"
     if jax.process_count() != 1:
         return "multi-process runs use the XLA path"
+    if aero.enabled and aero.table.signed:
+        return "a signed table (AoA -90..90): the native kernel reads |AoA| with the odd extension"
     if aero.enabled:
         x = jax.ShapeDtypeStruct((14,), np.dtype(dtype))
         curve = jax.eval_shape(lambda xs: _aero.prepare(aero, xs), x)
@@ -274,7 +281,7 @@ def native_flight(
     x = jnp.asarray(x)
     if not jnp.issubdtype(x.dtype, jnp.floating):
         x = x.astype(jnp.result_type(float))
-    why = unsupported_reason(aero, solver=solver, dtype=x.dtype)
+    why = unsupported_reason(aero, solver=solver, dtype=x.dtype, conditions=conditions)
     if why:
         raise ValueError(f"native kernel: {why}")
     assert isinstance(solver, InertialLawsonRK4)  # unsupported_reason refuses any other

@@ -48,6 +48,8 @@ from discus_jax.cli import build_parser
 
 ROOT = Path(__file__).resolve().parent.parent
 TABLE = ROOT / "aero_data" / "seo2014_model.csv"
+THROWS = ROOT / "experiments" / "results" / "calibration" / "synthetic" / "data" / "throws.csv"
+TRACK = THROWS.with_name("track.csv")
 
 #: Each command's cheap valid invocation ({w}: the case's folder).
 BASES = {
@@ -72,10 +74,11 @@ BASES = {
     ],  # fmt: skip
     "refine": ["refine", "--steps", "1", "--mc-samples", "2", "--fresh-samples", "4", "--out", "{w}/ref", "--quiet"],
     "explore": ["explore", "--no-browser", "--port", "0"],
+    "calibrate": ["calibrate", "--throws", "{w}/in/throws.csv", "--holdout", "1", "--out", "{w}/cal", "--quiet"],
 }
 NUMBERS = ["-1", "0", "nan", "inf", "-inf", "1e308", "1e-300", "abc", "", "300000000", "1000000000000",
            "99999999999999999999999", "0x10", "\u00bd", "-0", "1e9"]  # fmt: skip
-INPUT_FLAGS = {"--aero-table", "--falling-table", "--from", "--front", "--resume", "--run"}
+INPUT_FLAGS = {"--aero-table", "--falling-table", "--from", "--front", "--resume", "--run", "--throws", "--track"}
 OUTPUT_FLAGS = {"--out", "--plot"}
 COMBINATIONS = [
     ["--no-aero", "--hysteresis"],
@@ -101,6 +104,8 @@ def fixtures(folder: Path, run: Path | None) -> dict[str, Path]:
         f[name] = p
 
     put("table.csv", TABLE.read_bytes())
+    put("throws.csv", "\n".join(THROWS.read_text().splitlines()[:5]) + "\n")  # four observed throws
+    put("track.csv", "".join(TRACK.read_text().splitlines(keepends=True)[:40]))
     put("table.png", TABLE.read_bytes())  # a table whose name ends in .png
     put("truncated.csv", TABLE.read_bytes()[: len(TABLE.read_bytes()) // 3])
     put("binary.bin", bytes(range(256)) * 8)
@@ -139,7 +144,7 @@ def mutations(action: argparse.Action, rng: random.Random, inputs: list[str], w:
     if flag in INPUT_FLAGS:
         names = ["table.png", "truncated.csv", "binary.bin", "latin1.csv", "empty.csv", "deep.json", "typed.json",
                  "unknown.json", "columns.csv", "nan.csv", "dir", "run_pop", "run_deep", "run_ckpt", "missing.csv",
-                 "design.json", "run_ok"]  # fmt: skip
+                 "design.json", "run_ok", "throws.csv", "track.csv"]  # fmt: skip
         return [[flag, f"{w}/in/{n}"] for n in names] + [[flag, "/dev/null"], [flag, ""]]
     if flag in OUTPUT_FLAGS:
         ext = ".png" if flag == "--plot" else ""

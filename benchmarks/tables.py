@@ -151,8 +151,7 @@ def fuzz(res: dict) -> str:
     ]
     per = ", ".join(f"{k} {v}" for k, v in res.get("per_command", {}).items())
     return (
-        "\n".join(rows)
-        + f"\n\n`{res['command']}` ({per}; each a fresh process, at most {res['timeout_s']:.0f} s; "
+        "\n".join(rows) + f"\n\n`{res['command']}` ({per}; each a fresh process, at most {res['timeout_s']:.0f} s; "
         f"{res['wall_s'] / 60:.0f} min in all); {machine_line(res.get('machine'))}.\n"
     )
 

@@ -221,6 +221,7 @@ def test_a_checkpoint_of_the_earlier_layout_resumes_to_its_front(algorithm, tmp_
     assert [r[: len(old[0])] for r in new] == old
     was, now = (json.loads((d / f).read_text()) for f in ("expected_sweet_spot.json", "sweet_spot.json"))
     assert now["design"] == was["design"]
+
     # its statistics: float32 means whose reduction order XLA may choose anew when the compiled statistics gain
     # outputs (the expected legal distance moved the mean distance by 2 ulps): equal within 1e-6 relative
     def close(a, b, where):

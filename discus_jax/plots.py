@@ -119,8 +119,8 @@ def plot_pareto(distance, f2, path, *, sweet=None, others=None, title: str = "")
     ax.plot(np.asarray(distance)[order], np.asarray(f2)[order], "o-", color="C0", ms=3, lw=0.8, label="Pareto front")
     if sweet is not None:
         ax.plot([sweet[0]], [sweet[1]], "x", color="C3", ms=12, mew=2.5, label="sweet spot")
-    ax.set_xlabel("flight distance −F1 [m]")
-    ax.set_ylabel("robustness F2 [m] (lower is more robust)")
+    ax.set_xlabel("flight distance [m]")
+    ax.set_ylabel("robustness F2 [m] (spread of imperfect throws; lower is more robust)")
     ax.grid(alpha=0.3)
     ax.legend()
     ax.set_title(title, fontsize=10)
@@ -153,47 +153,77 @@ def plot_profile(xv, z, path, *, xlabel: str, zlabel: str = "distance [m]", titl
     return _save(fig, path)
 
 
-def plot_refine(res, fe, fixed, path, *, title: str = ""):
-    """Objective against step (SAA, with the fresh estimates at start and end) and the variables' path
-    normalized to the box.
+def plot_refine(res, fe, fixed, path, *, title: str = "", objective=None):
+    """What a refinement gained, in distances and Table 1 units: left, the objective as a distance
+    against step (in sample) with the fresh before/after estimates and a before/after table of
+    distance, expected legal distance, F2 and fouls; right, each variable that changed, its bar the
+    change in units of its Table 1 tolerance (MC half-width), labelled from -> to in its unit.
 
     Args:
-        res: :class:`~discus_jax.refine.RefineResult`.
-        fe: :class:`~discus_jax.refine.FreshEvaluation` of ``[start, end]``.
-        fixed: ``bool[14]``, dashed in the path panel.
+        res: :class:`~discus_jax.refinement.RefineResult`.
+        fe: :class:`~discus_jax.refinement.FreshEvaluation` of ``[start, end]``.
+        fixed: ``bool[14]`` (kept variables are named as kept).
+        objective: the refinement's objective (its ``name``); ``distance`` and ``expected-legal``
+            are drawn as distances (minus J), the others as J with its meaning.
     """
-    from .variables import NAMES
+    from .labels import OUTPUT_LABELS, variable_label
+    from .variables import VARIABLES
 
+    name = getattr(objective, "name", None)
+    sign, ylabel = {
+        "distance": (-1.0, "distance in the sector [m]"),
+        "expected-legal": (-1.0, OUTPUT_LABELS["expected_legal"] + " (a foul scores 0)"),
+        "robust": (1.0, "robust objective: −mean distance + λ F2 [m] (lower is better)"),
+        "chebyshev": (1.0, "weighted distance/F2 objective (normalized; lower is better)"),
+    }.get(name, (1.0, "objective (lower is better)"))
     h = res.history
     steps = np.arange(len(h.value))
-    fig, (a, b) = plt.subplots(1, 2, figsize=(12, 4.5))
-    a.plot(steps, h.value, color="C0", label="in sample (SAA, fixed step)")
+    fig, (a, b) = plt.subplots(1, 2, figsize=(13, 4.8), gridspec_kw={"width_ratios": [1, 1.15]})
+    a.plot(steps, sign * np.asarray(h.value), color="C0", label="on the optimizer's perturbed throws")
     a.errorbar(
         [0, res.best_step],
-        [fe.objective[0].value, fe.objective[1].value],
+        [sign * fe.objective[0].value, sign * fe.objective[1].value],
         yerr=[2 * fe.objective[0].se, 2 * fe.objective[1].se],
         fmt="o",
         color="C3",
         capsize=4,
-        label=f"fresh n = {fe.n} (± 2 SE, default step)",
+        label=f"on {fe.n} fresh throws (± 2 standard errors)",
     )
-    a.set_xlabel("step")
-    a.set_ylabel("objective J [m] (minimized)")
-    a.legend()
+    a.set_xlabel("optimizer step")
+    a.set_ylabel(ylabel)
+    a.legend(fontsize=8, loc="lower right" if sign < 0 else "upper right")
     a.grid(alpha=0.3)
-    for i, name in enumerate(NAMES):
-        b.plot(
-            steps,
-            h.u[:, i],
-            color=plt.get_cmap("tab20")(i / 19),
-            ls="--" if fixed[i] else "-",
-            label=name + (" (fixed)" if fixed[i] else ""),
-        )
-    b.set_ylim(-0.02, 1.02)
-    b.set_xlabel("step")
-    b.set_ylabel("(x - GA low) / (GA high - GA low)")
-    b.legend(fontsize=7, ncol=2, loc="center left", bbox_to_anchor=(1.0, 0.5))
-    b.grid(alpha=0.3)
+    rows = [("distance", 1.0, "{:.2f}"), ("expected_legal", 1.0, "{:.2f}"), ("f2", 1.0, "{:.3f}"),
+            ("foul_fraction", 100.0, "{:.1f}")]  # fmt: skip
+    lines = ["fresh throws        before → after"]
+    for key, k, fmt in rows:
+        st = [fe.stats[j].get(key) for j in (0, 1)]
+        if st[0] is None:
+            continue
+        lines.append(f"{OUTPUT_LABELS[key]:<32s} {fmt.format(k * st[0].value)} → {fmt.format(k * st[1].value)}")
+    a.text(0.02, 0.02 if sign > 0 else 0.98, "\n".join(lines), transform=a.transAxes, fontsize=7,
+           family="monospace", va="bottom" if sign > 0 else "top",
+           bbox=dict(boxstyle="round", fc="white", ec="0.7", alpha=0.9))  # fmt: skip
+    x0, x1 = np.asarray(res.x_start, float), np.asarray(res.x_end, float)
+    moved = [i for i in range(len(VARIABLES)) if x1[i] != x0[i] and not fixed[i]]
+    kept = [VARIABLES[i].name for i in range(len(VARIABLES)) if fixed[i]]
+    if moved:
+        y = np.arange(len(moved))
+        change = [(x1[i] - x0[i]) / VARIABLES[i].mc_half_width for i in moved]
+        b.barh(y, change, 0.6, color=["C2" if c > 0 else "C1" for c in change])
+        b.set_yticks(y, [variable_label(VARIABLES[i]) for i in moved], fontsize=8)
+        b.invert_yaxis()
+        lim = max(1.0, 1.25 * max(abs(c) for c in change))
+        b.set_xlim(-lim, lim)
+        for j, i in enumerate(moved):
+            b.text(-lim * 0.98 if change[j] > 0 else lim * 0.98, j, f"{x0[i]:.5g} → {x1[i]:.5g}",
+                   va="center", ha="left" if change[j] > 0 else "right", fontsize=7, color="0.3")  # fmt: skip
+    else:
+        b.text(0.5, 0.5, "no variable changed", transform=b.transAxes, ha="center")
+    b.axvline(0, color="k", lw=0.8)
+    b.set_xlabel("change, in units of the variable's throwing tolerance (Table 1 MC half-width)")
+    b.set_title("what changed" + (f" (kept: {', '.join(kept)})" if kept else ""), fontsize=9)
+    b.grid(alpha=0.3, axis="x")
     fig.suptitle(title)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
@@ -228,26 +258,33 @@ def plot_polish(distance, f2, feasible, path, *, title: str = ""):
 
 
 def plot_sensitivity(rows, path, *, title: str = ""):
-    """Bar chart, variables ranked: first-order and sampled variance shares, and the ± MC-range losses.
+    """Bar chart, variables ranked and named in words with their Table 1 units: the share of the
+    spread of distance each variable's error explains, and the distance a one-variable error of
+    the variable's throwing tolerance (Table 1 MC half-width) costs (negative: it gains).
 
     ``rows``: dicts with ``name``, ``share_linear``, ``share_sampled_alone``, ``loss_minus_m``,
     ``loss_plus_m`` (None plots as 0), in rank order.
     """
-    names = [r["name"] for r in rows]
+    from .labels import variable_label
+    from .variables import VARIABLES
+
+    by_name = {v.name: v for v in VARIABLES}
+    names = [f"{variable_label(by_name[r['name']])} ± {by_name[r['name']].mc_half_width:g}" for r in rows]
     y = np.arange(len(rows))
-    fig, (a, b) = plt.subplots(1, 2, figsize=(11, 5), sharey=True)
-    a.barh(y - 0.2, [100 * (r["share_linear"] or 0) for r in rows], 0.4, label="first order g²σ²/Σ")
-    a.barh(y + 0.2, [100 * (r["share_sampled_alone"] or 0) for r in rows], 0.4, label="sampled, variable alone")
-    a.set_yticks(y, names)
+    fig, (a, b) = plt.subplots(1, 2, figsize=(12, 5.2), sharey=True)
+    a.barh(y - 0.2, [100 * (r["share_linear"] or 0) for r in rows], 0.4, label="from the gradient (first order)")
+    a.barh(y + 0.2, [100 * (r["share_sampled_alone"] or 0) for r in rows], 0.4, label="sampled, this error alone")
+    a.set_yticks(y, names, fontsize=8)
     a.invert_yaxis()
-    a.set_xlabel("share of the variance of distance [%]")
-    a.legend()
+    a.set_xlabel("share of the spread of distance [%]")
+    a.legend(fontsize=8)
     a.grid(alpha=0.3, axis="x")
-    b.barh(y - 0.2, [r["loss_minus_m"] or 0 for r in rows], 0.4, label="lost at x - h")
-    b.barh(y + 0.2, [r["loss_plus_m"] or 0 for r in rows], 0.4, label="lost at x + h")
+    # the rows hold losses D(x) - D(x -+ h): drawn as the change of distance, -loss
+    b.barh(y - 0.2, [-(r["loss_minus_m"] or 0) for r in rows], 0.4, label="error downward (value − tolerance)")
+    b.barh(y + 0.2, [-(r["loss_plus_m"] or 0) for r in rows], 0.4, label="error upward (value + tolerance)")
     b.axvline(0, color="k", lw=0.8)
-    b.set_xlabel("distance lost for a one-variable error of ± MC half-width [m]")
-    b.legend()
+    b.set_xlabel("distance change for this error alone [m] (< 0: shorter)")
+    b.legend(fontsize=8)
     b.grid(alpha=0.3, axis="x")
     fig.suptitle(title)
     fig.tight_layout()

@@ -353,7 +353,7 @@ def plot(path: Path, rows, curves, fronts, title: str):
             fr["distance_m"][o], fr["f2_fresh_m"][o], ".-", color=COLOR[a], ms=2.5, lw=0.6, alpha=0.7,
             label=LABEL[a] if first else None,
         )  # fmt: skip
-    axf.set_xlabel("nominal distance −F1 [m]")
+    axf.set_xlabel("flight distance [m]")
     axf.set_ylabel("F2 [m], fresh samples")
     axf.set_ylim(0, HV_REF[1])
     axf.set_title("final fronts, every seed (fresh F2)", fontsize=9)

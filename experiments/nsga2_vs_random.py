@@ -335,7 +335,7 @@ def main(argv=None):
         ax.scatter(
             -Br[:, 0], Br[:, 1], marker="+", s=18, c="C1", alpha=0.8, label=f"random front re-evaluated (n = {re['n']})"
         )
-    ax.set_xlabel("distance [m] (−F1)")
+    ax.set_xlabel("flight distance [m]")
     ax.set_ylabel("F2 [m] (eq 18)")
     top = float(np.nanmax(np.r_[A[:, 1], B[:, 1]] if re is None else np.r_[A[:, 1], B[:, 1], An[:, 1], Br[:, 1]]))
     ax.axhline(HV_REF[1], color="0.5", ls="--", lw=0.8)

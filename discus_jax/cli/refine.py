@@ -360,5 +360,7 @@ def _refine(args, x0, cond, integ, cfg, n_fresh, fixed, model, json_out, png_out
         "versions": versions(),
     }
     json_out.tmp.write_text(json.dumps(doc, indent=2) + "\n")
-    plot_refine(res, fe, fixed, png_out.tmp, title=f"refine {cfg.objective.name}: {verdict}")
+    plot_refine(
+        res, fe, fixed, png_out.tmp, title=f"refine for {cfg.objective.name}: {verdict}", objective=cfg.objective
+    )
     say(f"files: {json_out.path}, {png_out.path}")

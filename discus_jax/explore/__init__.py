@@ -4,7 +4,7 @@
 * :mod:`~discus_jax.explore.server` – the HTTP server and its JSON API (standard library)
 * :mod:`~discus_jax.explore.api` – request parsing and error responses
 * :mod:`~discus_jax.explore.runfolder` – a ``discus-jax optimize`` run folder, for the front
-* :mod:`~discus_jax.explore.labels` – the words the page uses for variables and outputs
+* :mod:`~discus_jax.labels` – the words the page (and the static figures) use for variables and outputs
 * ``static/`` – the page (HTML, JavaScript, CSS) and the vendored plotly.js
 
 See docs/explore.md.

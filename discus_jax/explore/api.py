@@ -18,9 +18,9 @@ import json
 import math
 import re
 
+from ..labels import CONDITIONS
 from .engine import InputError
 from .engine import variables as V
-from .labels import CONDITIONS
 
 __all__ = ["ApiError", "parse_body", "number", "design_from", "conditions_from", "field_of"]
 

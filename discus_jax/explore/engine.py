@@ -44,7 +44,7 @@ import numpy as np
 import discus_jax
 from discus_jax import variables as V
 
-from .labels import unit_text, variable_label
+from ..labels import unit_text, variable_label
 
 __all__ = ["RECORD_T_MAX", "Engine", "InputError", "NOT_RESOLVED", "new_seed", "variables"]
 

@@ -34,9 +34,9 @@ import traceback
 from importlib import resources
 from urllib.parse import urlsplit
 
+from ..labels import CONDITIONS, OUTPUT_LABELS
 from . import api
 from .engine import Engine
-from .labels import CONDITIONS, OUTPUT_LABELS
 from .runfolder import RunFolder
 
 __all__ = ["ExploreServer", "make_server"]

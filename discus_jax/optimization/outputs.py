@@ -244,8 +244,8 @@ def _plot_front(path: Path, cfg, est, pop):
         ax.plot(d[o], np.asarray(r.f2, float)[o], "o-", color="C0", ms=3, lw=0.8, label="front (search F2)")
     k = est.sweet
     ax.plot([d[k]], [float(r.f2[k])], "x", color="C3", ms=12, mew=2.5, label="sweet spot")
-    ax.set_xlabel("flight distance −F1 [m]")
-    ax.set_ylabel("robustness F2 [m] (lower is more robust)")
+    ax.set_xlabel("flight distance [m]")
+    ax.set_ylabel("robustness F2 [m] (spread of imperfect throws; lower is more robust)")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     how = (

@@ -1,4 +1,4 @@
-"""Words for the page: each variable and condition by its meaning, its symbol and its Table 1 unit.
+"""Words for the page and the figures: each variable and condition by its meaning, its symbol and its Table 1 unit.
 
 A coach reads "release angle γ [deg]", not ``gamma``; the element ids stay the
 variables' names (:data:`discus_jax.variables.NAMES`), so a test or a script finds

@@ -169,7 +169,7 @@ def plot_refine(res, fe, fixed, path, *, title: str = "", objective=None):
     from .labels import OUTPUT_LABELS, variable_label
     from .variables import VARIABLES
 
-    name = getattr(objective, "name", None)
+    name = str(getattr(objective, "name", ""))
     sign, ylabel = {
         "distance": (-1.0, "distance in the sector [m]"),
         "expected-legal": (-1.0, OUTPUT_LABELS["expected_legal"] + " (a foul scores 0)"),

@@ -32,7 +32,7 @@ from __future__ import annotations
 
 import functools
 import os
-from typing import Literal, overload
+from typing import Literal, NamedTuple, overload
 
 import jax
 import jax.numpy as jnp
@@ -58,6 +58,7 @@ __all__ = [
     "unsupported_reason",
     "native_flight",
     "default_threads",
+    "gradient_unsupported_reason",
 ]
 
 
@@ -170,6 +171,36 @@ def _from_bits(a, dtype):
     return v[..., 0] if np.dtype(dtype).itemsize == 8 else v
 
 
+def _sorted_inputs(y0, prm, maxs, curves, cost, grid, dtype):
+    """The callback's inputs as contiguous NumPy arrays of ``n`` rows, costliest first (``cost``):
+    ``(lead, n, order, y0, prm, maxs, curves, grid)``, ``lead`` the (vmapped) leading shape."""
+    y0, prm, curves, cost, grid = (_from_bits(a, dtype) for a in (y0, prm, curves, cost, grid))
+    maxs = np.asarray(maxs)
+    lead = maxs.shape
+    n = int(np.prod(lead, dtype=np.int64))
+    order = np.argsort(-cost.reshape(n), kind="stable")
+    y0 = np.ascontiguousarray(y0.reshape(n, 12)[order])
+    prm = np.ascontiguousarray(prm.reshape(n, prm.shape[-1])[order])
+    maxs = np.ascontiguousarray(maxs.reshape(n)[order], dtype=np.int32)
+    curves = np.ascontiguousarray(curves.reshape(n, curves.shape[-1])[order])
+    grid = np.ascontiguousarray(grid.reshape(-1, grid.shape[-1])[0], dtype=dtype)
+    return lead, n, order, y0, prm, maxs, curves, grid
+
+
+def _model_args(grid, flags):
+    aero_on, uniform, hyst, spline = flags[:4]
+    rho, g, wx, wy, wz = flags[4:]
+    return (grid.ctypes.data, len(grid), uniform, aero_on, hyst, spline, rho, g, wx, wy, wz)
+
+
+def _unsorted_bits(a, order, lead, dtype):
+    """Rows of ``a`` back in the caller's order, as the bits of :func:`_to_bits`."""
+    back = np.empty_like(order)
+    back[order] = np.arange(len(order))
+    bits = np.ascontiguousarray(a[back]).view(np.uint32)
+    return bits.reshape(*lead, *a.shape[1:], *(() if dtype.itemsize == 4 else (2,)))
+
+
 def _host_run(y0, prm, maxs, curves, cost, grid, *, flags, threads, dtype):
     """The pure_callback body: NumPy in, NumPy out; any leading (vmapped) axes flattened.
     Floats travel as bits (:func:`_to_bits`); the result's floats go back as bits too.
@@ -177,51 +208,182 @@ def _host_run(y0, prm, maxs, curves, cost, grid, *, flags, threads, dtype):
     The throws are handed to the lanes costliest first (``cost``), so that the last ones
     taken, which set how long the last lanes run alone, are short."""
     dtype = np.dtype(dtype)
-    y0, prm, curves, cost, grid = (_from_bits(a, dtype) for a in (y0, prm, curves, cost, grid))
-    maxs = np.asarray(maxs)
-    lead = maxs.shape
-    n = int(np.prod(lead, dtype=np.int64))
+    lead, n, order, y0, prm, maxs, curves, grid = _sorted_inputs(y0, prm, maxs, curves, cost, grid, dtype)
     lib, _ = build.load(_precision(dtype))
     suffix = "_f64" if dtype == np.float64 else "_f32"
-    order = np.argsort(-cost.reshape(n), kind="stable")
-    y0 = np.ascontiguousarray(y0.reshape(n, 12)[order])
-    prm = np.ascontiguousarray(prm.reshape(n, prm.shape[-1])[order])
-    maxs = np.ascontiguousarray(maxs.reshape(n)[order], dtype=np.int32)
-    curves = np.ascontiguousarray(curves.reshape(n, curves.shape[-1])[order])
-    a = grid.shape[-1]
-    grid = np.ascontiguousarray(grid.reshape(-1, a)[0], dtype=dtype)
     out = np.empty((n, 5), dtype)
     steps = np.empty((n,), np.int32)
-    aero_on, uniform, hyst, spline = flags[:4]
-    rho, g, wx, wy, wz = flags[4:]
     if n:
         rc = getattr(lib, "discus_simulate" + suffix)(
-            n,
-            threads,
-            y0.ctypes.data,
-            prm.ctypes.data,
-            maxs.ctypes.data,
-            curves.ctypes.data,
-            grid.ctypes.data,
-            a,
-            uniform,
-            aero_on,
-            hyst,
-            spline,
-            rho,
-            g,
-            wx,
-            wy,
-            wz,
-            out.ctypes.data,
-            steps.ctypes.data,
-        )
+            n, threads, y0.ctypes.data, prm.ctypes.data, maxs.ctypes.data, curves.ctypes.data,
+            *_model_args(grid, flags), out.ctypes.data, steps.ctypes.data,
+        )  # fmt: skip
         if rc != 0:
             raise RuntimeError(f"discus_jax native kernel failed (status {rc})")
     back = np.empty_like(order)
     back[order] = np.arange(n)
-    bits = np.ascontiguousarray(out[back]).view(np.uint32)
-    return bits.reshape(*lead, 5, *(() if dtype.itemsize == 4 else (2,))), steps[back].reshape(lead)
+    return _unsorted_bits(out, order, lead, dtype), steps[back].reshape(lead)
+
+
+def _host_tangents(y0, prm, maxs, curves, cost, grid, dy0, dprm, dcurves, *, flags, threads, dtype):
+    """:func:`_host_run` with the tangents: ``dy0 [..., 12, K]``, ``dprm [..., 6, K]``, ``dcurves
+    [..., TS, K]`` the inputs' tangents in K directions (as bits) -> ``(out, steps, dout [..., 4, K])``,
+    ``dout`` the tangents of the landing x, y, time and the maximum height. The kernel carries
+    ``discus_tangent_dirs()`` directions per pass; more are taken in several passes."""
+    dtype = np.dtype(dtype)
+    lead, n, order, y0, prm, maxs, curves, grid = _sorted_inputs(y0, prm, maxs, curves, cost, grid, dtype)
+    k = _from_bits(dy0, dtype).shape[-1]
+    dy0, dprm, dcurves = (_from_bits(a, dtype) for a in (dy0, dprm, dcurves))
+    dy0, dprm, dcurves = (a.reshape(n, *a.shape[-2:])[order] for a in (dy0, dprm, dcurves))
+    lib, _ = build.load(_precision(dtype))
+    suffix = "_f64" if dtype == np.float64 else "_f32"
+    run = getattr(lib, "discus_tangents" + suffix, None)
+    if run is None:
+        raise RuntimeError("discus_jax native kernel: this build has no tangents (rebuild the kernel)")
+    per = int(getattr(lib, "discus_tangent_dirs" + suffix)())
+    out = np.empty((n, 5), dtype)
+    steps = np.empty((n,), np.int32)
+    dout = np.empty((n, 4, k), dtype)
+    for c0 in range(0, k if n else 0, per):
+        sl = slice(c0, min(k, c0 + per))
+        seeds = [np.ascontiguousarray(a[..., sl]) for a in (dy0, dprm, dcurves)]
+        part = np.empty((n, 4, sl.stop - sl.start), dtype)
+        rc = run(
+            n, threads, y0.ctypes.data, prm.ctypes.data, maxs.ctypes.data, curves.ctypes.data,
+            *_model_args(grid, flags), sl.stop - sl.start, *(a.ctypes.data for a in seeds),
+            out.ctypes.data, steps.ctypes.data, part.ctypes.data,
+        )  # fmt: skip
+        if rc != 0:
+            raise RuntimeError(f"discus_jax native kernel (tangents) failed (status {rc})")
+        dout[..., sl] = part
+    back = np.empty_like(order)
+    back[order] = np.arange(n)
+    return (
+        _unsorted_bits(out, order, lead, dtype),
+        steps[back].reshape(lead),
+        _unsorted_bits(dout, order, lead, dtype),
+    )
+
+
+def gradient_unsupported_reason(aero: _aero.AeroModel, *, solver: Solver | None = None, dtype=jnp.float32):
+    """None if the native kernel differentiates this configuration (its tangents), else why not:
+    what :func:`unsupported_reason` refuses, and stall hysteresis (the tangent of the step split
+    at the flow switch is not carried)."""
+    why = unsupported_reason(aero, solver=solver, dtype=dtype)
+    if why:
+        return why
+    if aero.enabled and aero.hysteresis:
+        return "the native kernel's derivatives do not cover stall hysteresis"
+    return None
+
+
+class _Setup(NamedTuple):
+    """What one :func:`native_flight` call fixes: the model, the kernel's flags and threads."""
+
+    conditions: Conditions
+    aero: _aero.AeroModel
+    solver: InertialLawsonRK4
+    t_max: float
+    flags: tuple
+    threads: int
+    dtype: np.dtype
+
+
+def _inputs(setup: _Setup, x_all, b: int):
+    """The kernel's per-throw inputs of the padded rows ``x_all`` (:func:`_throw_arrays`), first ``b``."""
+    f = functools.partial(
+        _throw_arrays, conditions=setup.conditions, aero=setup.aero, solver=setup.solver, t_max=setup.t_max
+    )
+    return jax.tree_util.tree_map(lambda a: a[:b], jax.vmap(f)(x_all))
+
+
+def _seeds(setup: _Setup, x_all, b: int):
+    """The Jacobians of the differentiable per-throw inputs in the 14 design variables:
+    ``(dy0 [b, 12, 14], dprm [b, 6, 14], dcurves [b, TS, 14], dalpha0 [b, 14])`` (JAX's forward
+    mode through the release state, the constants and the blended curve)."""
+
+    def f(xi):
+        y0, prm, _, curves, _, alpha0, _ = _throw_arrays(xi, setup.conditions, setup.aero, setup.solver, setup.t_max)
+        return y0, prm, curves, alpha0
+
+    return jax.tree_util.tree_map(lambda a: a[:b], jax.vmap(jax.jacfwd(f))(x_all))
+
+
+def _callback_args(setup: _Setup, y0, prm, curves, cost):
+    grid = jnp.asarray(setup.aero.table.aoa_deg, setup.dtype)
+    return [_to_bits(a) for a in (y0, prm, curves, cost, grid)]
+
+
+def _kernel(setup: _Setup, x_all, b: int):
+    """``(out [b, 5], steps [b], alpha0 [b], resolved [b])`` of the kernel (no tangents)."""
+    y0, prm, maxs, curves, cost, alpha0, resolved = _inputs(setup, x_all, b)
+    pair = () if setup.dtype.itemsize == 4 else (2,)
+    shapes = (jax.ShapeDtypeStruct((b, 5, *pair), jnp.uint32), jax.ShapeDtypeStruct((b,), jnp.int32))
+    run = functools.partial(_host_run, flags=setup.flags, threads=setup.threads, dtype=setup.dtype)
+    y0b, prmb, curvesb, costb, gridb = _callback_args(setup, y0, prm, curves, cost)
+    out_bits, steps = jax.pure_callback(
+        run, shapes, y0b, prmb, maxs, curvesb, costb, gridb, vmap_method="broadcast_all"
+    )
+    return jax.lax.bitcast_convert_type(out_bits, setup.dtype), steps, alpha0, resolved
+
+
+def _kernel_jacobian(setup: _Setup, x_all, b: int):
+    """:func:`_kernel`'s outputs and ``(dout [b, 4, 14], dalpha0 [b, 14])``, the Jacobians of the
+    landing x, y, time, maximum height and the release AoA in the design variables (the kernel's
+    tangents seeded with :func:`_seeds`)."""
+    y0, prm, maxs, curves, cost, alpha0, resolved = _inputs(setup, x_all, b)
+    dy0, dprm, dcurves, dalpha0 = _seeds(setup, x_all, b)
+    k = dy0.shape[-1]
+    pair = () if setup.dtype.itemsize == 4 else (2,)
+    shapes = (
+        jax.ShapeDtypeStruct((b, 5, *pair), jnp.uint32),
+        jax.ShapeDtypeStruct((b,), jnp.int32),
+        jax.ShapeDtypeStruct((b, 4, k, *pair), jnp.uint32),
+    )
+    run = functools.partial(_host_tangents, flags=setup.flags, threads=setup.threads, dtype=setup.dtype)
+    y0b, prmb, curvesb, costb, gridb = _callback_args(setup, y0, prm, curves, cost)
+    seeds = [_to_bits(a.astype(setup.dtype)) for a in (dy0, dprm, dcurves)]
+    out_bits, steps, dout_bits = jax.pure_callback(
+        run, shapes, y0b, prmb, maxs, curvesb, costb, gridb, *seeds, vmap_method="broadcast_all"
+    )
+    out = jax.lax.bitcast_convert_type(out_bits, setup.dtype)
+    dout = jax.lax.bitcast_convert_type(dout_bits, setup.dtype)
+    return (out, steps, alpha0, resolved), (dout, dalpha0)
+
+
+def _differentiable_kernel(setup: _Setup, x, b: int):
+    """:func:`_kernel` of ``x [b, 14]`` as a :func:`jax.custom_jvp`: its JVP runs the kernel with
+    the tangents of the 14 design variables (:func:`_kernel_jacobian`) and contracts the Jacobian
+    with the input's tangent in JAX, ``J @ dx``, so the tangent is linear in ``dx`` and
+    ``jax.grad`` (which transposes that product) works as well as ``jax.jvp`` and ``jax.jacfwd``."""
+    pad = (-b) % _ROWS
+
+    def padded(x):
+        # The JAX side runs on whole vectors of rows (copies of row 0 appended): without AVX-512's masked
+        # remainder, XLA rounds the last rows of a batch differently (FMA contraction), so the same design
+        # at two batch positions would get other bits (seen on AVX2: an identical candidate's F2 moved).
+        return jnp.concatenate([x, jnp.broadcast_to(x[:1], (pad, x.shape[1]))]) if pad else x
+
+    @jax.custom_jvp
+    def kernel(x):
+        return _kernel(setup, padded(x), b)
+
+    @kernel.defjvp
+    def kernel_jvp(primals, tangents):
+        (x,), (dx,) = primals, tangents
+        if setup.aero.enabled and setup.aero.hysteresis:
+            raise NotImplementedError(
+                "the native kernel's derivatives do not cover stall hysteresis: differentiate on backend XLA()"
+            )
+        (out, steps, alpha0, resolved), (dout, dalpha0) = _kernel_jacobian(setup, padded(x), b)
+        dx = dx.astype(setup.dtype)
+        d_out = jnp.einsum("bkd,bd->bk", dout, dx)
+        d_out = jnp.concatenate([jnp.zeros((b, 1), setup.dtype), d_out], axis=1)  # landed: none
+        d_alpha0 = jnp.einsum("bd,bd->b", dalpha0.astype(setup.dtype), dx)
+        zero = functools.partial(np.zeros, dtype=jax.dtypes.float0)
+        return (out, steps, alpha0, resolved), (d_out, zero(steps.shape), d_alpha0, zero(resolved.shape))
+
+    return kernel(x)
 
 
 @overload
@@ -261,8 +423,12 @@ def native_flight(
     with_steps: bool = False,
 ) -> Flight | tuple[Flight, jax.Array]:
     """Traceable: simulate ``x: float[B, 14]`` (Table 1 units; its dtype sets the precision)
-    with the native kernel. Composes with ``jit`` and ``vmap`` (not differentiable: use the
-    XLA path for gradients).
+    with the native kernel. Composes with ``jit`` and ``vmap``, and is differentiable once
+    (``jax.jvp``, ``jax.jacfwd``, ``jax.grad``; a :func:`jax.custom_jvp` whose rule runs the
+    kernel's forward-mode tangents of the 14 design variables, :func:`_differentiable_kernel`):
+    the derivative of the flight at each throw's own step (a fixed step, or the step rule's,
+    which is piecewise constant in x), as the XLA path's. Not with stall hysteresis
+    (:func:`gradient_unsupported_reason`).
 
     ``solver``: an :class:`~discus_jax.solvers.InertialLawsonRK4` (default
     :data:`~discus_jax.solvers.DEFAULT_SOLVER`). Returns :class:`~discus_jax.flight.Flight`
@@ -281,17 +447,7 @@ def native_flight(
     build.load(_precision(x.dtype))  # fail here, outside the callback, if it cannot be built
     check_t_max(t_max)
     check_steps(solver, t_max)
-    b = x.shape[0]
-    # The JAX side runs on whole vectors of rows (copies of row 0 appended): without AVX-512's masked
-    # remainder, XLA rounds the last rows of a batch differently (FMA contraction), so the same design
-    # at two batch positions would get other bits (seen on AVX2: an identical candidate's F2 moved).
-    pad = (-b) % _ROWS
-    x_all = jnp.concatenate([x, jnp.broadcast_to(x[:1], (pad, x.shape[1]))]) if pad else x
-    y0, prm, maxs, curves, cost, alpha0, resolved = jax.tree_util.tree_map(
-        lambda a: a[:b], jax.vmap(lambda xi: _throw_arrays(xi, conditions, aero, solver, t_max))(x_all)
-    )
-    dtype = x.dtype
-    grid = jnp.asarray(aero.table.aoa_deg, dtype)
+    dtype = np.dtype(x.dtype)
     spline = bool(aero.enabled and _aero.prepare(aero, jnp.zeros(14, dtype)).rising_d2 is not None)
     flags = (
         int(aero.enabled),
@@ -302,15 +458,10 @@ def native_flight(
         float(conditions.g),
         *(float(w) for w in conditions.wind),
     )
+    setup = _Setup(conditions, aero, solver, t_max, flags, int(threads or default_threads()), dtype)
     b = x.shape[0]
-    pair = () if np.dtype(dtype).itemsize == 4 else (2,)
-    shapes = (jax.ShapeDtypeStruct((b, 5, *pair), jnp.uint32), jax.ShapeDtypeStruct((b,), jnp.int32))
-    run = functools.partial(_host_run, flags=flags, threads=int(threads or default_threads()), dtype=np.dtype(dtype))
-    floats = [_to_bits(a) for a in (y0, prm, curves, cost, grid)]
-    out_bits, steps = jax.pure_callback(
-        run, shapes, floats[0], floats[1], maxs, floats[2], floats[3], floats[4], vmap_method="broadcast_all"
-    )
-    out = jax.lax.bitcast_convert_type(out_bits, dtype)
+    out, steps, alpha0, resolved = _differentiable_kernel(setup, x, b)
+    pad = (-b) % _ROWS
     if pad:  # the outputs' arithmetic on whole vectors too
         out = jnp.concatenate([out, jnp.broadcast_to(out[:1], (pad, *out.shape[1:]))])
         alpha0, resolved = (jnp.concatenate([a, jnp.broadcast_to(a[:1], (pad,))]) for a in (alpha0, resolved))

@@ -207,3 +207,11 @@ def _declare(lib: ctypes.CDLL, suffix: str) -> None:
     if cells is not None:
         cells.restype = ctypes.c_int
         cells.argtypes = [p, i]
+    tangents = getattr(lib, "discus_tangents" + suffix, None)  # absent from kernels before issue 23
+    if tangents is not None:
+        tangents.restype = ctypes.c_int
+        tangents.argtypes = [ctypes.c_int64, i, p, p, p, p, p, i, i, i, i, i, real, real, real, real, real, i, p, p, p]
+        tangents.argtypes += [p, p, p]
+        dirs = getattr(lib, "discus_tangent_dirs" + suffix)
+        dirs.restype = ctypes.c_int
+        dirs.argtypes = []

@@ -282,12 +282,121 @@ ALWAYS_INLINE void lookup(const Tab T, int j, int sep, real a, real *c3, const i
     }
 }
 
+/* ------------------------------------------------------------------ the step's record (tangents)
+ *
+ * The tangent kernel (below, "tangents") takes each step twice: a vector pass over the lanes runs the
+ * forward step itself (these very functions, with a record pointer ``rec``; the forward variants pass
+ * NULL, which the compiler folds away) and writes what the tangents need of it, per lane (stride
+ * LANES); then a pass per lane carries the tangents over that record. Fields of one derivative
+ * evaluation (deriv) at offset ``D_*`` from its stage's base, the step's own at ``S_*``. */
+enum {
+    D_R = 0,    /* air-relative velocity r (3) */
+    D_N = 3,    /* axis n (3) */
+    D_S = 6,    /* slow momentum s (3) */
+    D_SN = 9,   /* s x n (3) */
+    D_E = 12,   /* e / h, the unit in-plane direction (3) */
+    D_RH = 15,  /* r / |v| (3) */
+    D_UL = 18,  /* e sin(a) - n cos(a), the lift direction (3) */
+    D_F = 21,   /* force / mass... the force f before 1 / m (3) */
+    D_NE = 24,  /* n x e (3) */
+    D_WN = 27,  /* W = n . r */
+    D_IH,       /* 1 / h */
+    D_AWN,      /* d alpha / d W [deg] */
+    D_AHP,      /* d alpha / d h [deg] */
+    D_SD,       /* d CD / d alpha, d CL / d alpha, d CM / d alpha [1/deg] (signed as used) */
+    D_SL,
+    D_SM,
+    D_U,        /* the curve's weights at this AoA: u, t of the node values, k6 pu, k6 pt of the */
+    D_T,        /* spline's second derivatives (the tangent of a node value enters with them) */
+    D_ZU,
+    D_ZT,
+    D_SGN,      /* sign of alpha */
+    D_ISP,      /* 1 / |v| */
+    D_SIN,
+    D_COS,
+    D_SPEED,
+    D_CD,
+    D_CL,
+    D_CM,
+    D_QV2,
+    D_KD,
+    D_KL,
+    D_KM,
+    D_CI,       /* the node index into the lane's curve (3 i, as a real) */
+    NDREC
+};
+/* The step: H at its start (3), the rotations E(h/2) and E(h) as matrices (9 each; their
+ * inverses are their transposes), each of the step's seven rotations' derivative with
+ * respect to the rotation vector (9 each), the zmin update (0 kept, 1 took z, 2 took the
+ * ground), then the four derivative evaluations (k2, k3, k4 and the end one, the next k1). */
+enum { S_H = 0, S_RH = 3, S_RF = 12, S_L = 21, S_Z = 84, S_D = 85 };
+#define S_DER(k) (S_D + (k) * NDREC)
+#define NREC (S_D + 4 * NDREC)
+#define RW(f, v) (rec[(f) * LANES + j] = (v))
+
+/* What the tangents need of the lookup at |AoA| = a (lookup's interval and weights, computed
+ * alike): the slopes of (CD, CL, CM) in alpha (0 where the AoA is clamped to the grid), the
+ * weights of the node values (and second derivatives) and the node index. */
+ALWAYS_INLINE void lookup_rec(const Tab T, int j, int sep, real a, real sgn, real *rec, const int grid, const int spline,
+                              const int hyst) {
+    const int A = T.A;
+    const real inside = (a > T.g0 && a < T.gl) ? (real)1 : (real)0;
+    a = a > T.g0 ? (a < T.gl ? a : T.gl) : T.g0;
+    int i;
+    real t, hh = 0, dtda;
+    if (grid == GRID_UNIFORM) {
+        real s = (a - T.g0) / T.dg;
+        i = (int)s;
+        i = i > A - 2 ? A - 2 : i;
+        t = s - (real)i;
+        if (spline) hh = T.grid[i + 1] - T.grid[i];
+        dtda = (real)1 / T.dg;
+    } else {
+        int cnt = 0;
+        if (grid == GRID_CELLS) {
+            int b = T.cbase[grid_cell(a, T.g0, T.cscale, T.ncell)];
+            cnt = b;
+            for (int r = 0; r < CELL_NODES; r++) cnt += T.gpad[b + r] <= a;
+        } else {
+            for (int k = 0; k < A; k++) cnt += T.grid[k] <= a;
+        }
+        i = cnt - 1;
+        i = i > A - 2 ? A - 2 : i;
+        hh = T.grid[i + 1] - T.grid[i];
+        t = (a - T.grid[i]) / hh;
+        dtda = (real)1 / hh;
+    }
+    const int cb = (hyst ? (sep ? T.boff : 0) : 0) + 3 * i;
+    const real *v = T.tab + j * T.ts + cb;
+    const real u = (real)1 - t, k = inside * dtda;
+    real sd = (v[3] - v[0]) * k, sl = (v[4] - v[1]) * k, sm = (v[5] - v[2]) * k;
+    real zu = 0, zt = 0;
+    if (spline) {
+        const real *z = v + A * 3;
+        const real k6 = hh * hh / (real)6;
+        const real gu = -((real)3 * u * u - (real)1) * k6, gt = ((real)3 * t * t - (real)1) * k6;
+        sd += (gu * z[0] + gt * z[3]) * k;
+        sl += (gu * z[1] + gt * z[4]) * k;
+        sm += (gu * z[2] + gt * z[5]) * k;
+        zu = k6 * (u * u * u - u);
+        zt = k6 * (t * t * t - t);
+    }
+    RW(D_SD, sd * sgn); /* CD even: d CD(|a|) / d a = CD' sgn; CL, CM odd: CL(|a|) sgn has slope CL' */
+    RW(D_SL, sl);
+    RW(D_SM, sm);
+    RW(D_U, u);
+    RW(D_T, t);
+    RW(D_ZU, zu);
+    RW(D_ZT, zt);
+    RW(D_CI, (real)cb);
+}
+
 /* dynamics.inertial_derivative without the position part (d pos = vel): velocity (vx, vy,
  * vz), slow momentum (sx, sy, sz) = H - H0 (or H), axis n. Writes d vel, d H, d n and the
  * AoA [deg] (alpha_out); with ``update`` the flow state is updated from that AoA first (hysteresis). */
 ALWAYS_INLINE void deriv(const Ctx *C, const Block *B, const Tab T, int j, real vx, real vy, real vz, real sx, real sy, real sz,
                          real nx, real ny, real nz, int *sep, int update, real *dv, real *dh, real *dn,
-                         real *alpha_out, const int aero, const int grid, const int spline, const int hyst) {
+                         real *alpha_out, real *rec, const int aero, const int grid, const int spline, const int hyst) {
     real rx = vx - C->wx, ry = vy - C->wy, rz = vz - C->wz;
     real wn = rx * nx + ry * ny + rz * nz;
     real ex = rx - nx * wn, ey = ry - ny * wn, ez = rz - nz * wn;
@@ -325,6 +434,23 @@ ALWAYS_INLINE void deriv(const Ctx *C, const Block *B, const Tab T, int j, real 
         dh[0] = (ny * ez - nz * ey) * km;
         dh[1] = (nz * ex - nx * ez) * km;
         dh[2] = (nx * ey - ny * ex) * km;
+        if (rec) {
+            const real d2 = wn * wn + hp * hp;
+            RW(D_R, rx), RW(D_R + 1, ry), RW(D_R + 2, rz);
+            RW(D_E, ex), RW(D_E + 1, ey), RW(D_E + 2, ez);
+            RW(D_WN, wn), RW(D_IH, ih);
+            RW(D_AWN, RAD2DEG * hp / d2), RW(D_AHP, -RAD2DEG * wn / d2);
+            lookup_rec(T, j, *sep, a, sgn, rec, grid, spline, hyst);
+            RW(D_SGN, sgn);
+            const real isp = (real)1 / speed;
+            RW(D_RH, rx * isp), RW(D_RH + 1, ry * isp), RW(D_RH + 2, rz * isp);
+            RW(D_UL, ex * sin_a - cos_a * nx), RW(D_UL + 1, ey * sin_a - cos_a * ny), RW(D_UL + 2, ez * sin_a - cos_a * nz);
+            RW(D_F, fx), RW(D_F + 1, fy), RW(D_F + 2, fz);
+            RW(D_NE, ny * ez - nz * ey), RW(D_NE + 1, nz * ex - nx * ez), RW(D_NE + 2, nx * ey - ny * ex);
+            RW(D_ISP, isp), RW(D_SIN, sin_a), RW(D_COS, cos_a), RW(D_SPEED, speed);
+            RW(D_CD, cd), RW(D_CL, cl), RW(D_CM, cm);
+            RW(D_QV2, q_v2), RW(D_KD, kd), RW(D_KL, kl), RW(D_KM, km);
+        }
     } else {
         dv[0] = 0;
         dv[1] = 0;
@@ -335,13 +461,77 @@ ALWAYS_INLINE void deriv(const Ctx *C, const Block *B, const Tab T, int j, real 
     dn[0] = (sy * nz - sz * ny) * il;
     dn[1] = (sz * nx - sx * nz) * il;
     dn[2] = (sx * ny - sy * nx) * il;
+    if (rec) {
+        RW(D_N, nx), RW(D_N + 1, ny), RW(D_N + 2, nz);
+        RW(D_S, sx), RW(D_S + 1, sy), RW(D_S + 2, sz);
+        RW(D_SN, sy * nz - sz * ny), RW(D_SN + 1, sz * nx - sx * nz), RW(D_SN + 2, sx * ny - sy * nx);
+    }
+}
+
+/* d a / d w2 and d b / d w2 of rodrigues (times 2: the derivative in w is 2 w^T times these):
+ * with g(x) = sinc'(x) / x = (x cos x - sin x) / x^3 (its series below 1/4),
+ * da/dw2 = tau^3 g(theta) / 2 and db/dw2 = tau^4 sinc(theta/2) g(theta/2) / 8. */
+#ifdef DISCUS_DOUBLE
+ALWAYS_INLINE real cos_pos(real x) { return cos(x); }
+#else
+/* cos(x) for x >= 0: sin_pos's reduction and polynomials, the quadrant one further. */
+ALWAYS_INLINE real cos_pos(real x) {
+    int k = (int)(x * 0.63661977236758134f + 0.5f);
+    real kf = (real)k;
+    real r = (x - kf * 1.5703125f) - kf * 4.837512969970703125e-4f;
+    r = r - kf * 7.54978995489188216e-8f;
+    real z = r * r;
+    real s = r + r * z * ((-1.9515295891e-4f * z + 8.3321608736e-3f) * z - 1.6666654611e-1f);
+    real c = 1.0f - 0.5f * z + z * z * ((2.443315711809948e-5f * z - 1.388731625493765e-3f) * z + 4.166664568298827e-2f);
+    real v = (k & 1) ? s : c;
+    return ((k + 1) & 2) ? -v : v;
+}
+#endif
+
+ALWAYS_INLINE real sinc_d_over_x(real x) {
+    real z = x * x;
+    real series = (real)-1 / 3 + z * ((real)1 / 30 + z * ((real)-1 / 840 + z * ((real)1 / 45360)));
+    real xs = x < (real)0.25 ? (real)1 : x; /* both computed: selects */
+    real exact = (xs * cos_pos(xs) - sin_pos(xs)) / (xs * xs * xs);
+    return x < (real)0.25 ? series : exact;
+}
+
+ALWAYS_INLINE void rodrigues_d(real w2, real tau, real *da2, real *db2) {
+    real theta = SQRT(w2 + (real)1e-30) * tau;
+    real t3 = tau * tau * tau;
+    *da2 = t3 * sinc_d_over_x(theta);
+    *db2 = (real)0.25 * t3 * tau * sinc_pos((real)0.5 * theta) * sinc_d_over_x((real)0.5 * theta);
+}
+
+/* E = I + a [w x] + b [w x]^2 = (1 - b w2) I + b w w^T + a [w x], row-major into the record at f. */
+ALWAYS_INLINE void rec_rotation(real *rec, int j, int f, real wx, real wy, real wz, real w2, real a, real b) {
+    const real dg = (real)1 - b * w2;
+    RW(f + 0, dg + b * wx * wx), RW(f + 1, b * wx * wy - a * wz), RW(f + 2, b * wx * wz + a * wy);
+    RW(f + 3, b * wy * wx + a * wz), RW(f + 4, dg + b * wy * wy), RW(f + 5, b * wy * wz - a * wx);
+    RW(f + 6, b * wz * wx - a * wy), RW(f + 7, b * wz * wy + a * wx), RW(f + 8, dg + b * wz * wz);
+}
+
+/* The derivative of rotate(w, a(w2), b(w2), v) in w, row-major into the record at f:
+ * q w^T - [P x] + b (w . v) I with c1 = w x v, c2 = w x c1, q = a2' c1 + b2' c2 - b v,
+ * P = a v + b c1 (a2', b2': rodrigues_d; the inverse rotation: -a, -a2'). */
+ALWAYS_INLINE void rec_rotation_d(real *rec, int j, int f, real wx, real wy, real wz, real a, real b, real da2, real db2,
+                                  real vx, real vy, real vz) {
+    const real c1x = wy * vz - wz * vy, c1y = wz * vx - wx * vz, c1z = wx * vy - wy * vx;
+    const real c2x = wy * c1z - wz * c1y, c2y = wz * c1x - wx * c1z, c2z = wx * c1y - wy * c1x;
+    const real qx = da2 * c1x + db2 * c2x - b * vx, qy = da2 * c1y + db2 * c2y - b * vy,
+               qz = da2 * c1z + db2 * c2z - b * vz;
+    const real px = a * vx + b * c1x, py = a * vy + b * c1y, pz = a * vz + b * c1z;
+    const real bo = b * (wx * vx + wy * vy + wz * vz);
+    RW(f + 0, qx * wx + bo), RW(f + 1, qx * wy + pz), RW(f + 2, qx * wz - py);
+    RW(f + 3, qy * wx - pz), RW(f + 4, qy * wy + bo), RW(f + 5, qy * wz + px);
+    RW(f + 6, qz * wx + py), RW(f + 7, qz * wy - px), RW(f + 8, qz * wz + bo);
 }
 
 /* One Lawson RK4 advance of lane j's state L over ``h`` with flow state ``sep``, in place, from
  * the state and its k1 (dv, dh: the derivative at the start): solvers.InertialLawsonRK4.advance
  * (the rotation about the start's H0 over this h) with the Kahan sums carried on. */
 ALWAYS_INLINE void advance_lane(const Ctx *C, const Block *B, const Tab T, int j, Lane *L, const real h, int sep,
-                                const int aero, const int grid, const int spline, const int hyst) {
+                                real *rec, const int aero, const int grid, const int spline, const int hyst) {
     const real hh = (real)0.5 * h;
     const real vx = L->vx, vy = L->vy, vz = L->vz;
     const real Hx = L->hx, Hy = L->hy, Hz = L->hz;
@@ -353,15 +543,27 @@ ALWAYS_INLINE void advance_lane(const Ctx *C, const Block *B, const Tab T, int j
     real ah, bh, af, bf, adum;
     rodrigues(w2, hh, &ah, &bh);
     rodrigues(w2, h, &af, &bf);
+    real dah = 0, dbh = 0, daf = 0, dbf = 0;
+    if (rec) {
+        rodrigues_d(w2, hh, &dah, &dbh);
+        rodrigues_d(w2, h, &daf, &dbf);
+        RW(S_H, Hx), RW(S_H + 1, Hy), RW(S_H + 2, Hz);
+        rec_rotation(rec, j, S_RH, ox, oy, oz, w2, ah, bh);
+        rec_rotation(rec, j, S_RF, ox, oy, oz, w2, af, bf);
+    }
+#define REC_ROT(k, A_, B_, DA, DB, X, Y, Z) \
+    if (rec) rec_rotation_d(rec, j, S_L + 9 * (k), ox, oy, oz, A_, B_, DA, DB, X, Y, Z)
 
     /* k2 at y + h/2 k1 (k1's m-part is 0) */
     real k2p[3] = {vx + hh * k1v[0], vy + hh * k1v[1], vz + hh * k1v[2]}, k2v[3], k2h[3], k2n[3];
     {
         real mhx = Hx + hh * k1h[0], mhy = Hy + hh * k1h[1], mhz = Hz + hh * k1h[2];
         real mx = nx, my = ny, mz = nz;
+        REC_ROT(0, ah, bh, dah, dbh, mx, my, mz);
         rotate(ox, oy, oz, ah, bh, &mx, &my, &mz);
-        deriv(C, B, T, j, k2p[0], k2p[1], k2p[2], mhx - Hx, mhy - Hy, mhz - Hz, mx, my, mz, &sep, 0, k2v, k2h, k2n, &adum, aero,
-              grid, spline, hyst);
+        deriv(C, B, T, j, k2p[0], k2p[1], k2p[2], mhx - Hx, mhy - Hy, mhz - Hz, mx, my, mz, &sep, 0, k2v, k2h, k2n, &adum,
+              rec ? rec + S_DER(0) * LANES : NULL, aero, grid, spline, hyst);
+        REC_ROT(1, -ah, bh, -dah, dbh, k2n[0], k2n[1], k2n[2]);
         rotate(ox, oy, oz, -ah, bh, &k2n[0], &k2n[1], &k2n[2]);
     }
     /* k3 at y + h/2 k2 */
@@ -369,9 +571,11 @@ ALWAYS_INLINE void advance_lane(const Ctx *C, const Block *B, const Tab T, int j
     {
         real mhx = Hx + hh * k2h[0], mhy = Hy + hh * k2h[1], mhz = Hz + hh * k2h[2];
         real mx = nx + hh * k2n[0], my = ny + hh * k2n[1], mz = nz + hh * k2n[2];
+        REC_ROT(2, ah, bh, dah, dbh, mx, my, mz);
         rotate(ox, oy, oz, ah, bh, &mx, &my, &mz);
-        deriv(C, B, T, j, k3p[0], k3p[1], k3p[2], mhx - Hx, mhy - Hy, mhz - Hz, mx, my, mz, &sep, 0, k3v, k3h, k3n, &adum, aero,
-              grid, spline, hyst);
+        deriv(C, B, T, j, k3p[0], k3p[1], k3p[2], mhx - Hx, mhy - Hy, mhz - Hz, mx, my, mz, &sep, 0, k3v, k3h, k3n, &adum,
+              rec ? rec + S_DER(1) * LANES : NULL, aero, grid, spline, hyst);
+        REC_ROT(3, -ah, bh, -dah, dbh, k3n[0], k3n[1], k3n[2]);
         rotate(ox, oy, oz, -ah, bh, &k3n[0], &k3n[1], &k3n[2]);
     }
     /* k4 at y + h k3 */
@@ -379,9 +583,11 @@ ALWAYS_INLINE void advance_lane(const Ctx *C, const Block *B, const Tab T, int j
     {
         real mhx = Hx + h * k3h[0], mhy = Hy + h * k3h[1], mhz = Hz + h * k3h[2];
         real mx = nx + h * k3n[0], my = ny + h * k3n[1], mz = nz + h * k3n[2];
+        REC_ROT(4, af, bf, daf, dbf, mx, my, mz);
         rotate(ox, oy, oz, af, bf, &mx, &my, &mz);
-        deriv(C, B, T, j, k4p[0], k4p[1], k4p[2], mhx - Hx, mhy - Hy, mhz - Hz, mx, my, mz, &sep, 0, k4v, k4h, k4n, &adum, aero,
-              grid, spline, hyst);
+        deriv(C, B, T, j, k4p[0], k4p[1], k4p[2], mhx - Hx, mhy - Hy, mhz - Hz, mx, my, mz, &sep, 0, k4v, k4h, k4n, &adum,
+              rec ? rec + S_DER(2) * LANES : NULL, aero, grid, spline, hyst);
+        REC_ROT(5, -af, bf, -daf, dbf, k4n[0], k4n[1], k4n[2]);
         rotate(ox, oy, oz, -af, bf, &k4n[0], &k4n[1], &k4n[2]);
     }
     const real h6 = h / (real)6;
@@ -407,6 +613,8 @@ ALWAYS_INLINE void advance_lane(const Ctx *C, const Block *B, const Tab T, int j
     real mx = nx + h6 * ((real)0 + (real)2 * (k2n[0] + k3n[0]) + k4n[0]);
     real my = ny + h6 * ((real)0 + (real)2 * (k2n[1] + k3n[1]) + k4n[1]);
     real mz = nz + h6 * ((real)0 + (real)2 * (k2n[2] + k3n[2]) + k4n[2]);
+    REC_ROT(6, af, bf, daf, dbf, mx, my, mz);
+#undef REC_ROT
     rotate(ox, oy, oz, af, bf, &mx, &my, &mz);
     L->nx = mx;
     L->ny = my;
@@ -414,10 +622,10 @@ ALWAYS_INLINE void advance_lane(const Ctx *C, const Block *B, const Tab T, int j
 }
 
 /* The derivative at lane j's state L with flow state ``sep`` into its k1 (dv, dh); returns the AoA [deg]. */
-ALWAYS_INLINE real end_deriv(const Ctx *C, const Block *B, const Tab T, int j, Lane *L, int sep, const int aero,
-                             const int grid, const int spline, const int hyst) {
+ALWAYS_INLINE real end_deriv(const Ctx *C, const Block *B, const Tab T, int j, Lane *L, int sep, real *rec,
+                             const int aero, const int grid, const int spline, const int hyst) {
     real dv[3], dh[3], dn[3], alpha;
-    deriv(C, B, T, j, L->vx, L->vy, L->vz, L->hx, L->hy, L->hz, L->nx, L->ny, L->nz, &sep, 0, dv, dh, dn, &alpha, aero,
+    deriv(C, B, T, j, L->vx, L->vy, L->vz, L->hx, L->hy, L->hz, L->nx, L->ny, L->nz, &sep, 0, dv, dh, dn, &alpha, rec, aero,
           grid, spline, hyst);
     L->dvx = dv[0];
     L->dvy = dv[1];
@@ -475,8 +683,8 @@ ALWAYS_INLINE void step_lane(const Ctx *C, Block *B, const Tab T, int j, const i
                              const int hyst) {
     const int sep = B->sep[j];
     Lane L = get_lane(&B->s, j);
-    advance_lane(C, B, T, j, &L, B->h[j], sep, aero, grid, spline, hyst);
-    real alpha = end_deriv(C, B, T, j, &L, sep, aero, grid, spline, hyst);
+    advance_lane(C, B, T, j, &L, B->h[j], sep, NULL, aero, grid, spline, hyst);
+    real alpha = end_deriv(C, B, T, j, &L, sep, NULL, aero, grid, spline, hyst);
     put_lane(&B->s, j, &L);
     if (hyst)
         B->anew[j] = FABS(alpha);
@@ -516,10 +724,10 @@ ALWAYS_INLINE void split_lane(const Ctx *C, Block *B, const Tab T, int j, const 
     const int sep1 = B->sep[j], sep0 = !sep1;
     const real s = B->frac[j], h = B->h[j];
     Lane L = get_lane(&B->s0, j);
-    advance_lane(C, B, T, j, &L, s * h, sep0, aero, grid, spline, hyst);
-    end_deriv(C, B, T, j, &L, sep1, aero, grid, spline, hyst);
-    advance_lane(C, B, T, j, &L, ((real)1 - s) * h, sep1, aero, grid, spline, hyst);
-    const real a = FABS(end_deriv(C, B, T, j, &L, sep1, aero, grid, spline, hyst));
+    advance_lane(C, B, T, j, &L, s * h, sep0, NULL, aero, grid, spline, hyst);
+    end_deriv(C, B, T, j, &L, sep1, NULL, aero, grid, spline, hyst);
+    advance_lane(C, B, T, j, &L, ((real)1 - s) * h, sep1, NULL, aero, grid, spline, hyst);
+    const real a = FABS(end_deriv(C, B, T, j, &L, sep1, NULL, aero, grid, spline, hyst));
     put_lane(&B->s, j, &L);
     B->aoa[j] = a;
 }
@@ -634,7 +842,7 @@ static void load_lane(const Ctx *C, Block *B, int j, int64_t i, int64_t id) {
     real dv[3], dh[3], dn[3], alpha;
     const Tab T = tab_view(C, B);
     /* (the grid mode: the lookup is the same in each) */
-    deriv(C, B, T, j, y[3], y[4], y[5], y[6], y[7], y[8], y[9], y[10], y[11], &sep, 1, dv, dh, dn, &alpha, C->aero,
+    deriv(C, B, T, j, y[3], y[4], y[5], y[6], y[7], y[8], y[9], y[10], y[11], &sep, 1, dv, dh, dn, &alpha, NULL, C->aero,
           C->uniform ? GRID_UNIFORM : GRID_SCAN, C->spline, C->hyst);
     B->sep[j] = sep;
     B->aoa[j] = B->aoap[j] = FABS(alpha);
@@ -652,12 +860,9 @@ static void park_lane(const Ctx *C, Block *B, int j) {
     B->h[j] = 0;
 }
 
-/* contact.hermite_ground_contact and the outputs of throw_program's finish. */
-static void finish_lane(const Ctx *C, const Block *B, int j) {
-    int64_t i = B->idx[j];
-    real h = B->h[j];
-    const Lanes *S = &B->s, *S0 = &B->s0;
-    real z0 = S0->pz[j], z1 = S->pz[j], m0 = h * S0->vz[j], m1 = h * S->vz[j];
+/* contact.hermite_ground_contact: the root s in [0, 1] of Z(s) = 0 on the step's cubic Hermite
+ * (Z0 = z0, Z1 = z1, h Z'0 = m0, h Z'1 = m1), 8 Newton iterations from the chord's root. */
+ALWAYS_INLINE real hermite_root(real z0, real z1, real m0, real m1) {
     real dz = z1 - z0;
     real s = -z0 / (dz != (real)0 ? dz : (real)1);
     s = s < 0 ? 0 : (s > 1 ? 1 : s);
@@ -670,6 +875,16 @@ static void finish_lane(const Ctx *C, const Block *B, int j) {
         s = s - z / d;
         s = s < 0 ? 0 : (s > 1 ? 1 : s);
     }
+    return s;
+}
+
+/* contact.hermite_ground_contact and the outputs of throw_program's finish. */
+static void finish_lane(const Ctx *C, const Block *B, int j) {
+    int64_t i = B->idx[j];
+    real h = B->h[j];
+    const Lanes *S = &B->s, *S0 = &B->s0;
+    real z0 = S0->pz[j], z1 = S->pz[j], m0 = h * S0->vz[j], m1 = h * S->vz[j];
+    real s = hermite_root(z0, z1, m0, m1);
     real s2 = s * s, s3 = s * s * s;
     real b00 = 2 * s3 - 3 * s2 + 1, b10 = s3 - 2 * s2 + s, b01 = -2 * s3 + 3 * s2, b11 = s3 - s2;
     real xl = b00 * S0->px[j] + b10 * (h * S0->vx[j]) + b01 * S->px[j] + b11 * (h * S->vx[j]);
@@ -829,3 +1044,479 @@ int SUFFIX(discus_grid_cells)(const real *grid, int A) {
     free(cbase);
     return rc != 0 ? -1 : C.ncell;
 }
+
+/* ================================================================== tangents (forward-mode derivatives)
+ *
+ * discus_tangents: the throws of discus_simulate with the tangents of up to TDIR directions
+ * carried along (dual numbers per lane: for each state component a tangent per direction), at
+ * the throws' own fixed step (the step's tangent is not carried: a fixed step has none, and the
+ * per-throw step rule is piecewise constant, so this is the derivative of the flight at the
+ * throw's step, as the XLA kernel's derivative is). The directions are seeded by the caller
+ * through the inputs' tangents: of the release state (dy0 [n, 12, nd]), of the per-throw
+ * constants (dprm [n, NPRM, nd]: mass, I_L and the width enter; the step, stall and reattach
+ * angles do not) and of the coefficient curve (dcurves [n, TS, nd], every value of the node table,
+ * the spline's second derivatives included), so a direction may be a design variable (the
+ * package seeds the 14 of Table 1 with the Jacobians of its JAX-side inputs) or a node value
+ * of the curve (calibration). Outputs: the tangents of the landing x, y, time and the maximum
+ * height (dout [n, 4, nd]); the landed flag and the step count have none.
+ *
+ * A step is taken twice over (TSTEP_VARIANT): a vector pass over the lanes runs the forward step
+ * (step_lane's functions with the record pointer, so the primal values are those of
+ * discus_simulate, bit for bit) and records what the tangents need (S_*, D_*), then a pass per
+ * lane carries the tangents over that record, each formula a loop over the TDIR directions
+ * (which the compiler vectorizes: TLOOP):
+ *
+ *   stage inputs        dr = dv + c dk,  ds = c dkH,  dm = E dn' + L dw   (dw = dH / I_L + H d(1/I_L))
+ *   deriv (D_*)         dW = dr.n + r.dn, de = dr - W dn - n dW, dh = e.de, d alpha = a_W dW + a_h dh,
+ *                       dC = C'(alpha) d alpha + (u dC_i + t dC_i+1 [+ k6 (pu dZ_i + pt dZ_i+1)]),
+ *                       and the product rule through speed, sin a, cos a, q v^2, drag, lift, moment;
+ *                       dn = ((ds x n + s x dn) / I_L + (s x n) d(1/I_L))
+ *   rotation            d(E(w) v) = E dv + L dw, L = d(E(w) v)/dw (rec_rotation_d)
+ *   sums                the RK4 increments' tangents added with Kahan compensation, as the XLA
+ *                       kernel's tangents are (its kahan_add differentiated)
+ *   ground contact      implicit in the root: ds = -(dZ(s)) / Z'(s) with the Hermite basis at s, then
+ *                       dx = B(s) . dX + X'(s) ds, dt = h ds (hermite_root's s held by the 8 Newton
+ *                       iterations' convergence)
+ *   max height          the tangent of the lowest Z taken (S_Z)
+ *
+ * Hysteresis is not covered (its split fraction's tangent would need the step's tangent): status 3.
+ */
+#ifndef TDIR
+#define TDIR 16
+#endif
+#define TLOOP _Pragma("GCC ivdep") for (int d = 0; d < TDIR; d++)
+
+/* The tangents of one lane (each [3][TDIR] a vector's per direction). */
+typedef struct {
+    real p[3][TDIR], v[3][TDIR], H[3][TDIR], n[3][TDIR];  /* state */
+    real cp[3][TDIR], cv[3][TDIR], ch[3][TDIR];           /* Kahan compensations */
+    real k1v[3][TDIR], k1h[3][TDIR];                      /* k1: derivative of velocity and H */
+    real p0[3][TDIR], v0[3][TDIR];                        /* position and velocity at the step's start */
+    real im[TDIR], il[TDIR], qs[TDIR], w[TDIR];           /* 1/m, 1/I_L, q S / |v|^2 ... (qs), width */
+    real zmin[TDIR];
+} __attribute__((aligned(64))) TLane;
+
+typedef struct {
+    TLane t[LANES];
+    real *ctab; /* [LANES, ts, TDIR] the curves' tangents */
+    real *rec;  /* [NREC, LANES] */
+} TBlock;
+
+typedef struct {
+    Ctx c;
+    int nd;
+    const real *dy0, *dprm, *dcurves;
+    real *dout;
+} TCtx;
+
+typedef real (*tv3)[TDIR];
+typedef const real (*ctv3)[TDIR];
+
+/* out = E din + L dw (E: the record's matrix at fe, transposed for the inverse rotation; L at fl). */
+ALWAYS_INLINE void rot_t(const real *rec, int j, int fe, int transpose, int fl, ctv3 din, ctv3 dw, tv3 out) {
+#define RR(f) rec[(f) * LANES + j]
+    real e[9], l[9];
+    for (int k = 0; k < 9; k++) {
+        int r = k / 3, c = k % 3;
+        e[k] = transpose ? RR(fe + 3 * c + r) : RR(fe + k);
+        l[k] = RR(fl + k);
+    }
+    TLOOP {
+        const real a0 = din[0][d], a1 = din[1][d], a2 = din[2][d], o0 = dw[0][d], o1 = dw[1][d], o2 = dw[2][d];
+        out[0][d] = (e[0] * a0 + e[1] * a1 + e[2] * a2) + (l[0] * o0 + l[1] * o1 + l[2] * o2);
+        out[1][d] = (e[3] * a0 + e[4] * a1 + e[5] * a2) + (l[3] * o0 + l[4] * o1 + l[5] * o2);
+        out[2][d] = (e[6] * a0 + e[7] * a1 + e[8] * a2) + (l[6] * o0 + l[7] * o1 + l[8] * o2);
+    }
+}
+
+/* The tangent of deriv (its record at rec, lane j): of d vel (ov) and d H (oh) from those of r (dr),
+ * n (dn) and the constants; of d n (on, with want_n) from those of s (ds) and n. */
+ALWAYS_INLINE void deriv_t(const Ctx *C, const Block *B, const TLane *t, const real *ct, const real *rec, int j,
+                           ctv3 dr, ctv3 ds, ctv3 dn, tv3 ov, tv3 oh, tv3 on, const int aero, const int spline,
+                           const int want_n) {
+    if (aero) {
+        const real rx = RR(D_R), ry = RR(D_R + 1), rz = RR(D_R + 2);
+        const real nx = RR(D_N), ny = RR(D_N + 1), nz = RR(D_N + 2);
+        const real ex = RR(D_E), ey = RR(D_E + 1), ez = RR(D_E + 2);
+        const real rhx = RR(D_RH), rhy = RR(D_RH + 1), rhz = RR(D_RH + 2);
+        const real ulx = RR(D_UL), uly = RR(D_UL + 1), ulz = RR(D_UL + 2);
+        const real fx = RR(D_F), fy = RR(D_F + 1), fz = RR(D_F + 2);
+        const real nex = RR(D_NE), ney = RR(D_NE + 1), nez = RR(D_NE + 2);
+        const real wn = RR(D_WN), ih = RR(D_IH), awn = RR(D_AWN), ahp = RR(D_AHP);
+        const real sd = RR(D_SD), sl = RR(D_SL), sm = RR(D_SM), wu = RR(D_U), wt = RR(D_T), zu = RR(D_ZU), zt = RR(D_ZT);
+        const real sgn = RR(D_SGN), isp = RR(D_ISP), sin_a = RR(D_SIN), cos_a = RR(D_COS), speed = RR(D_SPEED);
+        const real cd = RR(D_CD), cl = RR(D_CL), cm = RR(D_CM);
+        const real qv2 = RR(D_QV2), kd = RR(D_KD), kl = RR(D_KL), km = RR(D_KM);
+        const real qs = B->qs[j], w = B->w[j], im = B->inv_m[j];
+        const real sp2 = speed * speed, qsp2 = (real)2 * qs * speed, qw = qv2 * w;
+        const real *c0 = ct + (size_t)(int)RR(D_CI) * TDIR;
+        const real *z0 = c0 + (size_t)(3 * C->A) * TDIR;
+        TLOOP {
+            const real drx = dr[0][d], dry = dr[1][d], drz = dr[2][d];
+            const real dnx = dn[0][d], dny = dn[1][d], dnz = dn[2][d];
+            const real dwn = (drx * nx + dry * ny + drz * nz) + (rx * dnx + ry * dny + rz * dnz);
+            const real dex = drx - dnx * wn - nx * dwn, dey = dry - dny * wn - ny * dwn, dez = drz - dnz * wn - nz * dwn;
+            const real dhp = ex * dex + ey * dey + ez * dez;
+            const real dal = awn * dwn + ahp * dhp;
+            real gd = wu * c0[0 * TDIR + d] + wt * c0[3 * TDIR + d];
+            real gl = wu * c0[1 * TDIR + d] + wt * c0[4 * TDIR + d];
+            real gm = wu * c0[2 * TDIR + d] + wt * c0[5 * TDIR + d];
+            if (spline) {
+                gd += zu * z0[0 * TDIR + d] + zt * z0[3 * TDIR + d];
+                gl += zu * z0[1 * TDIR + d] + zt * z0[4 * TDIR + d];
+                gm += zu * z0[2 * TDIR + d] + zt * z0[5 * TDIR + d];
+            }
+            const real dcd = sd * dal + gd, dcl = sl * dal + sgn * gl, dcm = sm * dal + sgn * gm;
+            const real dsp = rhx * drx + rhy * dry + rhz * drz;
+            const real dqs = t->qs[d], dw = t->w[d], dim = t->im[d];
+            const real dux = (dex - ex * dhp) * ih, duy = (dey - ey * dhp) * ih, duz = (dez - ez * dhp) * ih;
+            const real dsin = (dwn - sin_a * dsp) * isp, dcos = (dhp - cos_a * dsp) * isp;
+            const real dqv2 = dqs * sp2 + qsp2 * dsp;
+            const real dkd = -((dqs * cd + qs * dcd) * speed + qs * cd * dsp);
+            const real dkl = dqv2 * cl + qv2 * dcl;
+            const real dkm = (dqv2 * w + qv2 * dw) * cm + qw * dcm;
+            const real dlx = dux * sin_a + ex * dsin - dcos * nx - cos_a * dnx;
+            const real dly = duy * sin_a + ey * dsin - dcos * ny - cos_a * dny;
+            const real dlz = duz * sin_a + ez * dsin - dcos * nz - cos_a * dnz;
+            const real dfx = drx * kd + rx * dkd + dlx * kl + ulx * dkl;
+            const real dfy = dry * kd + ry * dkd + dly * kl + uly * dkl;
+            const real dfz = drz * kd + rz * dkd + dlz * kl + ulz * dkl;
+            ov[0][d] = dfx * im + fx * dim;
+            ov[1][d] = dfy * im + fy * dim;
+            ov[2][d] = dfz * im + fz * dim;
+            const real dnex = (dny * ez - dnz * ey) + (ny * duz - nz * duy);
+            const real dney = (dnz * ex - dnx * ez) + (nz * dux - nx * duz);
+            const real dnez = (dnx * ey - dny * ex) + (nx * duy - ny * dux);
+            oh[0][d] = dnex * km + nex * dkm;
+            oh[1][d] = dney * km + ney * dkm;
+            oh[2][d] = dnez * km + nez * dkm;
+        }
+    } else {
+        TLOOP {
+            ov[0][d] = ov[1][d] = ov[2][d] = 0;
+            oh[0][d] = oh[1][d] = oh[2][d] = 0;
+        }
+    }
+    if (want_n) {
+        const real sx = RR(D_S), sy = RR(D_S + 1), sz = RR(D_S + 2);
+        const real nx = RR(D_N), ny = RR(D_N + 1), nz = RR(D_N + 2);
+        const real snx = RR(D_SN), sny = RR(D_SN + 1), snz = RR(D_SN + 2);
+        const real il = B->inv_il[j];
+        TLOOP {
+            const real dsx = ds[0][d], dsy = ds[1][d], dsz = ds[2][d];
+            const real dnx = dn[0][d], dny = dn[1][d], dnz = dn[2][d];
+            const real dil = t->il[d];
+            on[0][d] = ((dsy * nz - dsz * ny) + (sy * dnz - sz * dny)) * il + snx * dil;
+            on[1][d] = ((dsz * nx - dsx * nz) + (sz * dnx - sx * dnz)) * il + sny * dil;
+            on[2][d] = ((dsx * ny - dsy * nx) + (sx * dny - sy * dnx)) * il + snz * dil;
+        }
+    }
+}
+
+/* One step's tangents of lane j from its record (pass 2; advance_lane's stages). */
+ALWAYS_INLINE void tangent_lane(const Ctx *C, const Block *B, TBlock *TB, int j, const real *rec, const int aero,
+                                const int spline) {
+    TLane *t = &TB->t[j];
+    const real h = B->h[j], hh = (real)0.5 * h, h6 = h / (real)6;
+    const real il = B->inv_il[j];
+    const real *ct = TB->ctab + (size_t)j * (size_t)C->ts * TDIR;
+    const real Hx = RR(S_H), Hy = RR(S_H + 1), Hz = RR(S_H + 2);
+    real dw[3][TDIR] __attribute__((aligned(64)));
+    real dr2[3][TDIR] __attribute__((aligned(64))), dr3[3][TDIR] __attribute__((aligned(64)));
+    real dr4[3][TDIR] __attribute__((aligned(64))), ds[3][TDIR] __attribute__((aligned(64)));
+    real dm[3][TDIR] __attribute__((aligned(64))), dnr[3][TDIR] __attribute__((aligned(64)));
+    real k2v[3][TDIR] __attribute__((aligned(64))), k2h[3][TDIR] __attribute__((aligned(64)));
+    real k2n[3][TDIR] __attribute__((aligned(64))), k3v[3][TDIR] __attribute__((aligned(64)));
+    real k3h[3][TDIR] __attribute__((aligned(64))), k3n[3][TDIR] __attribute__((aligned(64)));
+    real k4v[3][TDIR] __attribute__((aligned(64))), k4h[3][TDIR] __attribute__((aligned(64)));
+    real k4n[3][TDIR] __attribute__((aligned(64)));
+    memcpy(t->p0, t->p, sizeof t->p);
+    memcpy(t->v0, t->v, sizeof t->v);
+    TLOOP {
+        dw[0][d] = t->H[0][d] * il + Hx * t->il[d];
+        dw[1][d] = t->H[1][d] * il + Hy * t->il[d];
+        dw[2][d] = t->H[2][d] * il + Hz * t->il[d];
+    }
+    /* k2 at y + h/2 k1 */
+    TLOOP {
+        for (int c = 0; c < 3; c++) {
+            dr2[c][d] = t->v[c][d] + hh * t->k1v[c][d];
+            ds[c][d] = hh * t->k1h[c][d];
+        }
+    }
+    rot_t(rec, j, S_RH, 0, S_L + 0, (ctv3)t->n, (ctv3)dw, dm);
+    deriv_t(C, B, t, ct, rec + S_DER(0) * LANES, j, (ctv3)dr2, (ctv3)ds, (ctv3)dm, k2v, k2h, dnr, aero, spline, 1);
+    rot_t(rec, j, S_RH, 1, S_L + 9, (ctv3)dnr, (ctv3)dw, k2n);
+    /* k3 at y + h/2 k2 */
+    TLOOP {
+        for (int c = 0; c < 3; c++) {
+            dr3[c][d] = t->v[c][d] + hh * k2v[c][d];
+            ds[c][d] = hh * k2h[c][d];
+            dnr[c][d] = t->n[c][d] + hh * k2n[c][d];
+        }
+    }
+    rot_t(rec, j, S_RH, 0, S_L + 18, (ctv3)dnr, (ctv3)dw, dm);
+    deriv_t(C, B, t, ct, rec + S_DER(1) * LANES, j, (ctv3)dr3, (ctv3)ds, (ctv3)dm, k3v, k3h, dnr, aero, spline, 1);
+    rot_t(rec, j, S_RH, 1, S_L + 27, (ctv3)dnr, (ctv3)dw, k3n);
+    /* k4 at y + h k3 */
+    TLOOP {
+        for (int c = 0; c < 3; c++) {
+            dr4[c][d] = t->v[c][d] + h * k3v[c][d];
+            ds[c][d] = h * k3h[c][d];
+            dnr[c][d] = t->n[c][d] + h * k3n[c][d];
+        }
+    }
+    rot_t(rec, j, S_RF, 0, S_L + 36, (ctv3)dnr, (ctv3)dw, dm);
+    deriv_t(C, B, t, ct, rec + S_DER(2) * LANES, j, (ctv3)dr4, (ctv3)ds, (ctv3)dm, k4v, k4h, dnr, aero, spline, 1);
+    rot_t(rec, j, S_RF, 1, S_L + 45, (ctv3)dnr, (ctv3)dw, k4n);
+    /* the increments, Kahan-compensated as the state's; m -> n */
+#define TKAHAN(Y, CMP, K1, K2, K3, K4)                                       \
+    do {                                                                     \
+        const real inc_ = h6 * ((K1) + (real)2 * ((K2) + (K3)) + (K4));      \
+        const real a_ = inc_ - t->CMP[c][d];                                 \
+        const real s_ = t->Y[c][d] + a_;                                     \
+        t->CMP[c][d] = (s_ - t->Y[c][d]) - a_;                               \
+        t->Y[c][d] = s_;                                                     \
+    } while (0)
+    TLOOP {
+        for (int c = 0; c < 3; c++) {
+            TKAHAN(p, cp, t->v[c][d], dr2[c][d], dr3[c][d], dr4[c][d]);
+            TKAHAN(v, cv, t->k1v[c][d], k2v[c][d], k3v[c][d], k4v[c][d]);
+            TKAHAN(H, ch, t->k1h[c][d], k2h[c][d], k3h[c][d], k4h[c][d]);
+            dnr[c][d] = t->n[c][d] + h6 * ((real)2 * (k2n[c][d] + k3n[c][d]) + k4n[c][d]);
+        }
+    }
+#undef TKAHAN
+    rot_t(rec, j, S_RF, 0, S_L + 54, (ctv3)dnr, (ctv3)dw, t->n);
+    /* the end derivative (the next k1) */
+    deriv_t(C, B, t, ct, rec + S_DER(3) * LANES, j, (ctv3)t->v, (ctv3)t->H, (ctv3)t->n, t->k1v, t->k1h, NULL, aero,
+            spline, 0);
+    /* the lowest point */
+    const int zf = (int)RR(S_Z);
+    if (zf) TLOOP t->zmin[d] = zf == 2 ? (real)0 : t->p[2][d];
+}
+
+/* step_lane (without hysteresis) recording the step, and the zmin update (S_Z). */
+ALWAYS_INLINE void step_lane_rec(const Ctx *C, Block *B, const Tab T, int j, real *rec, const int aero, const int grid,
+                                 const int spline) {
+    const int sep = B->sep[j];
+    Lane L = get_lane(&B->s, j);
+    advance_lane(C, B, T, j, &L, B->h[j], sep, rec, aero, grid, spline, 0);
+    end_deriv(C, B, T, j, &L, sep, rec + S_DER(3) * LANES, aero, grid, spline, 0);
+    put_lane(&B->s, j, &L);
+    const real z1 = B->s.pz[j];
+    const real zc = z1 >= (real)0 ? (real)0 : z1;
+    RW(S_Z, B->zmin[j] < zc ? (real)0 : (z1 >= (real)0 ? (real)2 : (real)1));
+    close_lane(B, j);
+}
+
+/* The tangent step variants (no hysteresis): the recording vector pass, then the tangents per lane. */
+#define TSTEP_VARIANT(NAME, AERO, GRID, SPLINE)                                                                   \
+    static void NAME(const Ctx *restrict C, Block *restrict B, TBlock *restrict TB, const real *restrict tab,     \
+                     const real *restrict grid, const real *restrict gpad, const int32_t *restrict cbase) {       \
+        real *restrict rec = TB->rec;                                                                             \
+        if (rec == NULL) return;                                                                                  \
+        Tab T = tab_view(C, B);                                                                                   \
+        T.tab = tab, T.grid = grid, T.gpad = gpad, T.cbase = cbase;                                               \
+        memcpy(B->s0.px, B->s.px, sizeof B->s.px), memcpy(B->s0.py, B->s.py, sizeof B->s.py);                     \
+        memcpy(B->s0.pz, B->s.pz, sizeof B->s.pz), memcpy(B->s0.vx, B->s.vx, sizeof B->s.vx);                     \
+        memcpy(B->s0.vy, B->s.vy, sizeof B->s.vy), memcpy(B->s0.vz, B->s.vz, sizeof B->s.vz);                     \
+        for (int j = 0; j < LANES; j++) step_lane_rec(C, B, T, j, rec, AERO, GRID, SPLINE);                       \
+        for (int j = 0; j < LANES; j++)                                                                           \
+            if (B->idx[j] >= 0) tangent_lane(C, B, TB, j, rec, AERO, SPLINE);                                     \
+    }
+/* the seven tangent step variants (tests/test_native_build.py checks that their loops vectorize) */
+TSTEP_VARIANT(tstep_vacuum, 0, GRID_UNIFORM, 0)
+TSTEP_VARIANT(tstep_u_lin, 1, GRID_UNIFORM, 0)
+TSTEP_VARIANT(tstep_u_spl, 1, GRID_UNIFORM, 1)
+TSTEP_VARIANT(tstep_n_lin, 1, GRID_CELLS, 0)
+TSTEP_VARIANT(tstep_n_spl, 1, GRID_CELLS, 1)
+TSTEP_VARIANT(tstep_scan_lin, 1, GRID_SCAN, 0)
+TSTEP_VARIANT(tstep_scan_spl, 1, GRID_SCAN, 1)
+#undef TSTEP_VARIANT
+
+typedef void (*tstep_fn)(const Ctx *restrict, Block *restrict, TBlock *restrict, const real *restrict,
+                         const real *restrict, const real *restrict, const int32_t *restrict);
+
+static tstep_fn pick_tstep(const Ctx *C) {
+    static const tstep_fn table[3][2] = {
+        {tstep_n_lin, tstep_n_spl}, {tstep_u_lin, tstep_u_spl}, {tstep_scan_lin, tstep_scan_spl}};
+    if (!C->aero) return tstep_vacuum;
+    const int grid = C->uniform ? GRID_UNIFORM : (C->ncell > 0 ? GRID_CELLS : GRID_SCAN);
+    return table[grid][C->spline ? 1 : 0];
+}
+
+/* load_lane and the tangents' seeds (zero past nd); the release derivative's tangent (the first k1). */
+static void tload_lane(const TCtx *X, Block *B, TBlock *TB, int j, int64_t i) {
+    const Ctx *C = &X->c;
+    const int nd = X->nd, ts = C->ts;
+    load_lane(C, B, j, i, i);
+    TLane *t = &TB->t[j];
+    memset(t, 0, sizeof *t);
+    const real *dy = X->dy0 + (size_t)i * 12 * nd, *dp = X->dprm + (size_t)i * NPRM * nd;
+    for (int c = 0; c < 3; c++)
+        for (int d = 0; d < nd; d++) {
+            t->p[c][d] = dy[(0 + c) * nd + d];
+            t->v[c][d] = dy[(3 + c) * nd + d];
+            t->H[c][d] = dy[(6 + c) * nd + d];
+            t->n[c][d] = dy[(9 + c) * nd + d];
+        }
+    const real im = B->inv_m[j], il = B->inv_il[j], half_w = (real)0.5 * B->w[j];
+    for (int d = 0; d < nd; d++) {
+        t->im[d] = -im * im * dp[P_MASS * nd + d];
+        t->il[d] = -il * il * dp[P_IL * nd + d];
+        t->w[d] = dp[P_W * nd + d];
+        t->qs[d] = (real)0.5 * C->rho * (real)3.141592653589793 * half_w * dp[P_W * nd + d];
+        t->zmin[d] = B->s.pz[j] < (real)0 ? t->p[2][d] : (real)0;
+    }
+    real *ctj = TB->ctab + (size_t)j * (size_t)ts * TDIR;
+    const real *dc = X->dcurves + (size_t)i * (size_t)ts * nd;
+    memset(ctj, 0, sizeof(real) * (size_t)ts * TDIR);
+    for (int k = 0; k < ts; k++)
+        for (int d = 0; d < nd; d++) ctj[(size_t)k * TDIR + d] = dc[(size_t)k * nd + d];
+    /* the release derivative, recorded in the end derivative's place (free between steps) */
+    real *rec = TB->rec;
+    const real *y = C->y0 + i * 12;
+    int sep = 0;
+    real dv[3], dh[3], dn[3], alpha;
+    const Tab T = tab_view(C, B);
+    deriv(C, B, T, j, y[3], y[4], y[5], y[6], y[7], y[8], y[9], y[10], y[11], &sep, 1, dv, dh, dn, &alpha,
+          rec + S_DER(3) * LANES, C->aero, C->uniform ? GRID_UNIFORM : GRID_SCAN, C->spline, 0);
+    deriv_t(C, B, t, ctj, rec + S_DER(3) * LANES, j, (ctv3)t->v, (ctv3)t->H, (ctv3)t->n, t->k1v, t->k1h, NULL,
+            C->aero, C->spline, 0);
+}
+
+/* finish_lane and the outputs' tangents: x, y, t and max height (the contact's root implicit). */
+static void tfinish_lane(const TCtx *X, const Block *B, const TBlock *TB, int j) {
+    const Ctx *C = &X->c;
+    finish_lane(C, B, j);
+    const int nd = X->nd;
+    const int64_t i = B->idx[j];
+    const TLane *t = &TB->t[j];
+    const real h = B->h[j];
+    const Lanes *S = &B->s, *S0 = &B->s0;
+    real *o = X->dout + (size_t)i * 4 * nd;
+    if (B->landed[j]) {
+        const real z0 = S0->pz[j], z1 = S->pz[j], m0 = h * S0->vz[j], m1 = h * S->vz[j];
+        const real s = hermite_root(z0, z1, m0, m1);
+        const real s2 = s * s, s3 = s * s * s;
+        const real b00 = 2 * s3 - 3 * s2 + 1, b10 = s3 - 2 * s2 + s, b01 = -2 * s3 + 3 * s2, b11 = s3 - s2;
+        const real g00 = 6 * s2 - 6 * s, g10 = 3 * s2 - 4 * s + 1, g01 = -6 * s2 + 6 * s, g11 = 3 * s2 - 2 * s;
+        real dz = g00 * z0 + g10 * m0 + g01 * z1 + g11 * m1;
+        dz = FABS(dz) > (real)1e-12 ? dz : (real)1e-12;
+        const real ins = (s > (real)0 && s < (real)1) ? (real)1 : (real)0;
+        const real xs = g00 * S0->px[j] + g10 * (h * S0->vx[j]) + g01 * S->px[j] + g11 * (h * S->vx[j]);
+        const real ys = g00 * S0->py[j] + g10 * (h * S0->vy[j]) + g01 * S->py[j] + g11 * (h * S->vy[j]);
+        for (int d = 0; d < nd; d++) {
+            const real zt = b00 * t->p0[2][d] + b10 * h * t->v0[2][d] + b01 * t->p[2][d] + b11 * h * t->v[2][d];
+            const real dsd = -ins * zt / dz;
+            o[0 * nd + d] = b00 * t->p0[0][d] + b10 * h * t->v0[0][d] + b01 * t->p[0][d] + b11 * h * t->v[0][d] + xs * dsd;
+            o[1 * nd + d] = b00 * t->p0[1][d] + b10 * h * t->v0[1][d] + b01 * t->p[1][d] + b11 * h * t->v[1][d] + ys * dsd;
+            o[2 * nd + d] = h * dsd;
+        }
+    } else {
+        for (int d = 0; d < nd; d++) {
+            o[0 * nd + d] = t->p[0][d];
+            o[1 * nd + d] = t->p[1][d];
+            o[2 * nd + d] = 0;
+        }
+    }
+    for (int d = 0; d < nd; d++) o[3 * nd + d] = -t->zmin[d];
+}
+
+static void *tworker(void *arg) {
+    TCtx *X = (TCtx *)arg;
+    Ctx *C = &X->c;
+    const size_t ct_bytes = (sizeof(real) * (size_t)LANES * (size_t)C->ts * TDIR + 63) / 64 * 64;
+    const size_t rec_bytes = (sizeof(real) * (size_t)NREC * LANES + 63) / 64 * 64;
+    Block *B = (Block *)aligned_alloc(64, (sizeof(Block) + 63) / 64 * 64);
+    TBlock *TB = (TBlock *)aligned_alloc(64, (sizeof(TBlock) + 63) / 64 * 64);
+    real *tab = (real *)malloc(sizeof(real) * (size_t)LANES * (size_t)C->ts);
+    real *ctab = (real *)aligned_alloc(64, ct_bytes);
+    real *rec = (real *)aligned_alloc(64, rec_bytes);
+    if (!B || !TB || !tab || !ctab || !rec) {
+        free(B), free(TB), free(tab), free(ctab), free(rec);
+        return (void *)1;
+    }
+    memset(rec, 0, rec_bytes);
+    B->tab = tab, TB->ctab = ctab, TB->rec = rec;
+    int active = 0;
+    for (int j = 0; j < LANES; j++) {
+        int64_t i = take(C);
+        if (i < C->n) {
+            tload_lane(X, B, TB, j, i);
+            active++;
+        } else {
+            park_lane(C, B, j);
+        }
+    }
+    const tstep_fn step = pick_tstep(C);
+    while (active > 0) {
+        step(C, B, TB, B->tab, C->grid, C->gpad, C->cbase);
+        for (int j = 0; j < LANES; j++) {
+            if (B->idx[j] < 0 || !(B->landed[j] || B->step[j] >= B->maxs[j])) continue;
+            tfinish_lane(X, B, TB, j);
+            int64_t i = take(C);
+            if (i < C->n) {
+                tload_lane(X, B, TB, j, i);
+            } else {
+                park_lane(C, B, j);
+                active--;
+            }
+        }
+    }
+    free(tab), free(ctab), free(rec), free(TB), free(B);
+    return NULL;
+}
+
+/* Simulate n throws with the tangents of nd <= TDIR directions (see the section's comment).
+ * Returns 0 on success, 3 with hysteresis (not covered), 4 for nd outside [1, TDIR]. */
+int SUFFIX(discus_tangents)(int64_t n, int threads, const real *y0, const real *prm, const int32_t *maxs,
+                            const real *curves, const real *grid, int A, int uniform, int aero, int hyst, int spline,
+                            real rho, real g, real wx, real wy, real wz, int nd, const real *dy0, const real *dprm,
+                            const real *dcurves, real *out, int32_t *steps, real *dout) {
+    if (n <= 0) return 0;
+    if (A < 2) return 2;
+    if (hyst && aero) return 3;
+    if (nd < 1 || nd > TDIR) return 4;
+    TCtx X;
+    Ctx *C = &X.c;
+    C->n = n, C->y0 = y0, C->prm = prm, C->maxs = maxs, C->curves = curves, C->grid = grid;
+    C->A = A, C->uniform = uniform, C->aero = aero, C->hyst = 0, C->spline = spline;
+    C->nv = spline ? 2 : 1;
+    C->ts = C->nv * A * 3;
+    C->rho = rho, C->g = g, C->wx = wx, C->wy = wy, C->wz = wz;
+    C->out = out, C->steps = steps, C->next = 0;
+    C->gpad = grid, C->cbase = NULL, C->cscale = 0, C->ncell = 0;
+    X.nd = nd, X.dy0 = dy0, X.dprm = dprm, X.dcurves = dcurves, X.dout = dout;
+    real *gpad = NULL;
+    int32_t *cbase = NULL;
+    if (aero && !uniform && grid_index(C, &gpad, &cbase) != 0) {
+        free(gpad);
+        free(cbase);
+        return 1;
+    }
+    if (threads < 1) threads = 1;
+    int64_t per = (n + LANES - 1) / LANES;
+    if (threads > per) threads = (int)per;
+    pthread_t tid[256];
+    if (threads > 256) threads = 256;
+    int started = 0, rc = 0;
+    for (int k = 1; k < threads; k++) {
+        if (pthread_create(&tid[k], NULL, tworker, &X) != 0) break;
+        started++;
+    }
+    if (tworker(&X) != NULL) rc = 1;
+    for (int k = 1; k <= started; k++) {
+        void *r = NULL;
+        pthread_join(tid[k], &r);
+        if (r != NULL) rc = 1;
+    }
+    free(gpad);
+    free(cbase);
+    return rc;
+}
+
+/* The most tangent directions one call carries. */
+int SUFFIX(discus_tangent_dirs)(void) { return TDIR; }
+#undef RR

@@ -28,7 +28,7 @@ of the grid needs thousands of cells) and ``d_*`` with three within 0.0002 deg (
 the lookup scans the nodes); the cells each grid gets are printed (``cells``).
 
 Releases, ``N`` of each kind: uniform in the GA box; Table 2's sweet spot perturbed within the
-Table 1 MC ranges; ``tests/aero_tables.releases`` (GA box, an eighth barely spinning, an eighth
+Table 1 MC ranges; ``discus_jax.aero_data.variants.releases`` (GA box, an eighth barely spinning, an eighth
 wobbling strongly). The hysteresis variants' coverage is shown by how many throws hysteresis
 moves (against the same variant without it).
 
@@ -59,11 +59,10 @@ import numpy as np  # noqa: E402
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
 sys.path.insert(0, str(HERE))
-sys.path.insert(0, str(ROOT / "tests"))
-import aero_tables  # noqa: E402
 from machine import machine_info, result_tag, write_json  # noqa: E402
 
 from discus_jax import aero, native, variables  # noqa: E402
+from discus_jax.aero_data import variants as aero_tables  # noqa: E402
 from discus_jax.native import build  # noqa: E402
 from discus_jax.solvers import InertialLawsonRK4  # noqa: E402
 from discus_jax.throw import DEFAULT_T_MAX  # noqa: E402

@@ -1310,29 +1310,41 @@ ALWAYS_INLINE void step_lane_rec(const Ctx *C, Block *B, const Tab T, int j, rea
     close_lane(B, j);
 }
 
-/* The tangent step variants (no hysteresis): the recording vector pass, then the tangents per lane. */
-#define TSTEP_VARIANT(NAME, AERO, GRID, SPLINE)                                                                   \
+/* The tangent pass of a step: the tangents of each live lane over its record (tangent_lane), one lane at a
+ * time; its loops over the TDIR directions (TLOOP) are the vector loops (tests/test_native_build.py checks
+ * that every one vectorizes), the loop over the lanes is not (it holds them). */
+#define TPASS_VARIANT(NAME, AERO, SPLINE)                                                                         \
+    __attribute__((noinline)) static void NAME(const Ctx *restrict C, const Block *restrict B, TBlock *restrict TB) { \
+        NO_VECTORIZE for (int j = 0; j < LANES; j++) if (B->idx[j] >= 0) tangent_lane(C, B, TB, j, TB->rec, AERO, SPLINE); \
+    }
+TPASS_VARIANT(tpass_vacuum, 0, 0)
+TPASS_VARIANT(tpass_lin, 1, 0)
+TPASS_VARIANT(tpass_spl, 1, 1)
+#undef TPASS_VARIANT
+
+/* The tangent step variants (no hysteresis): the recording vector pass over the lanes (step_lane_rec: the
+ * forward step, bit for bit, and its record), then the tangent pass (TPASS). */
+#define TSTEP_VARIANT(NAME, AERO, GRID, SPLINE, TPASS)                                                            \
     static void NAME(const Ctx *restrict C, Block *restrict B, TBlock *restrict TB, const real *restrict tab,     \
                      const real *restrict grid, const real *restrict gpad, const int32_t *restrict cbase) {       \
-        real *restrict rec = TB->rec;                                                                             \
-        if (rec == NULL) return;                                                                                  \
+        real *restrict rec = (real *)__builtin_assume_aligned(TB->rec, 64);                                       \
         Tab T = tab_view(C, B);                                                                                   \
         T.tab = tab, T.grid = grid, T.gpad = gpad, T.cbase = cbase;                                               \
         memcpy(B->s0.px, B->s.px, sizeof B->s.px), memcpy(B->s0.py, B->s.py, sizeof B->s.py);                     \
         memcpy(B->s0.pz, B->s.pz, sizeof B->s.pz), memcpy(B->s0.vx, B->s.vx, sizeof B->s.vx);                     \
         memcpy(B->s0.vy, B->s.vy, sizeof B->s.vy), memcpy(B->s0.vz, B->s.vz, sizeof B->s.vz);                     \
         for (int j = 0; j < LANES; j++) step_lane_rec(C, B, T, j, rec, AERO, GRID, SPLINE);                       \
-        for (int j = 0; j < LANES; j++)                                                                           \
-            if (B->idx[j] >= 0) tangent_lane(C, B, TB, j, rec, AERO, SPLINE);                                     \
+        TPASS(C, B, TB);                                                                                          \
     }
-/* the seven tangent step variants (tests/test_native_build.py checks that their loops vectorize) */
-TSTEP_VARIANT(tstep_vacuum, 0, GRID_UNIFORM, 0)
-TSTEP_VARIANT(tstep_u_lin, 1, GRID_UNIFORM, 0)
-TSTEP_VARIANT(tstep_u_spl, 1, GRID_UNIFORM, 1)
-TSTEP_VARIANT(tstep_n_lin, 1, GRID_CELLS, 0)
-TSTEP_VARIANT(tstep_n_spl, 1, GRID_CELLS, 1)
-TSTEP_VARIANT(tstep_scan_lin, 1, GRID_SCAN, 0)
-TSTEP_VARIANT(tstep_scan_spl, 1, GRID_SCAN, 1)
+/* the seven tangent step variants (tests/test_native_build.py checks that the recording passes of the
+ * first five vectorize; the scan ones loop over the nodes, scalar as their forward steps) */
+TSTEP_VARIANT(tstep_vacuum, 0, GRID_UNIFORM, 0, tpass_vacuum)
+TSTEP_VARIANT(tstep_u_lin, 1, GRID_UNIFORM, 0, tpass_lin)
+TSTEP_VARIANT(tstep_u_spl, 1, GRID_UNIFORM, 1, tpass_spl)
+TSTEP_VARIANT(tstep_n_lin, 1, GRID_CELLS, 0, tpass_lin)
+TSTEP_VARIANT(tstep_n_spl, 1, GRID_CELLS, 1, tpass_spl)
+TSTEP_VARIANT(tstep_scan_lin, 1, GRID_SCAN, 0, tpass_lin)
+TSTEP_VARIANT(tstep_scan_spl, 1, GRID_SCAN, 1, tpass_spl)
 #undef TSTEP_VARIANT
 
 typedef void (*tstep_fn)(const Ctx *restrict, Block *restrict, TBlock *restrict, const real *restrict,

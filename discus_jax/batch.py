@@ -7,7 +7,8 @@ compilation and placement from outside (as ``jax-md`` leaves vmap and jit to the
   devices (:mod:`discus_jax.sharding`); traceable by ``jax.grad``, the accelerator and
   multi-host path;
 * :class:`Native` (``threads``): the C kernel of :mod:`discus_jax.native` through a
-  ``pure_callback``, threads over lane blocks; CPU only, forward only;
+  ``pure_callback``, threads over lane blocks; CPU only; differentiable once by the kernel's
+  forward-mode tangents (``jax.jvp``, ``jax.jacfwd``, ``jax.grad``; not with stall hysteresis);
 * :class:`Auto` (the default): :class:`Native` on a single-process CPU host where the kernel
   builds and integrates the model, else :class:`XLA` (saying once why, when the kernel
   does not build).
@@ -52,6 +53,7 @@ __all__ = [
     "Native",
     "XLA",
     "backend_from_name",
+    "gradient_backend",
     "make_batch_simulator",
 ]
 
@@ -152,7 +154,10 @@ class Native(Backend):
     """The C kernel of :mod:`discus_jax.native` (``threads``: default
     :func:`~discus_jax.native.default_threads`): the inertial formulation with any step rule
     and any aerodynamic model whose prepared curve is a node table over AoA, hysteresis and
-    vacuum included; float32 and float64; single-process CPU hosts; no derivatives."""
+    vacuum included; float32 and float64; single-process CPU hosts. Differentiable once
+    (:func:`~discus_jax.native.native_flight`: the kernel's forward-mode tangents of the 14
+    design variables, ``jax.grad`` by transposing their product with the input's tangent),
+    except with stall hysteresis (:func:`~discus_jax.native.gradient_unsupported_reason`)."""
 
     threads: int | None = None
     name: ClassVar[str] = "native"
@@ -227,6 +232,21 @@ class Auto(Backend):
 BACKENDS: dict[str, type[Backend]] = {cls.name: cls for cls in (XLA, Native, Auto)}
 
 
+def gradient_backend(backend: Backend, aero: _aero.AeroModel, solver: Solver, dtype) -> Backend:
+    """The concrete backend that differentiates this configuration for ``backend``: :class:`Auto`
+    gives :class:`Native` where it would run it and the kernel's tangents cover it
+    (:func:`~discus_jax.native.gradient_unsupported_reason`: no stall hysteresis), else
+    :class:`XLA` (the reference, the accelerator path and reverse mode); any other backend is
+    resolved as :meth:`Backend.resolve` resolves it (a :class:`Native` refuses hysteresis when
+    differentiated, saying so)."""
+    if isinstance(backend, Auto):
+        chosen = backend.resolve(aero, solver, dtype)
+        if isinstance(chosen, Native) and _native.gradient_unsupported_reason(aero, solver=solver, dtype=dtype):
+            return backend.xla
+        return chosen
+    return backend.resolve(aero, solver, dtype)
+
+
 def backend_from_name(name: str) -> Backend:
     """The default-constructed backend for a name in :data:`BACKENDS` (``ValueError`` otherwise)."""
     if name not in BACKENDS:
@@ -295,7 +315,9 @@ def make_batch_simulator(
     dtype=BATCH_DTYPE,
     backend: Backend = Auto(),
 ) -> BatchSimulator:
-    """A compiled function ``X: float[B, 14] (Table 1 units) -> Flight`` of ``float[B]`` fields.
+    """A compiled function ``X: float[B, 14] (Table 1 units) -> Flight`` of ``float[B]`` fields;
+    called on a traced ``X`` (inside ``jax.jit``, ``jax.grad``, ``jax.jvp``) it is traced through,
+    so user code differentiates it (on :class:`XLA`, and on :class:`Native` by the kernel's tangents).
 
     ``solver`` defaults to :data:`~discus_jax.solvers.DEFAULT_SOLVER` (the same default as
     :func:`~discus_jax.throw.simulate`); ``dtype`` (default float32,
@@ -319,6 +341,8 @@ def make_batch_simulator(
     run = chosen.compile(lambda xb: chosen.flights(xb, conditions, aero, solver=solver, t_max=t_max))
 
     def call(x) -> Flight:
+        if isinstance(x, Tracer):  # inside a trace (jax.grad / jvp / vmap of user code): traced through
+            return run(x.astype(dtype))
         return run(jnp.asarray(np.asarray(x), dtype=dtype) if jax.process_count() == 1 else np.asarray(x, dtype))
 
     return BatchSimulator(call, backend=chosen, dtype=dtype)

@@ -3,7 +3,8 @@
 For a design ``x`` (Table 1 units) with distance ``D(x)`` (eq 17; 0 if not landed) and
 Table 1's MC half-widths ``h``:
 
-* the gradient ``g_i = ∂D/∂x_i`` (reverse mode through the scan-loop flight), reported
+* the gradient ``g_i = ∂D/∂x_i`` (on a CPU the native kernel's forward-mode tangents, else
+  reverse mode through XLA's scan-loop flight; :func:`discus_jax.batch.gradient_backend`), reported
   in Table 1 units per variable, except mass per gram: m/deg, m/(rev/s), m/(kg m²),
   m/g, m/mm;
 * the distance lost for an error of ``±h_i`` in variable i alone, simulated (not
@@ -29,9 +30,10 @@ import numpy as np
 
 from . import aero as _aero
 from . import defaults
+from .batch import XLA, Auto, Backend, gradient_backend
 from .robustness import fly
-from .solvers import Solver
-from .throw import DEFAULT_T_MAX, Scan, simulate
+from .solvers import DEFAULT_SOLVER, Solver
+from .throw import DEFAULT_T_MAX, Scan, default_aero, simulate
 from .variables import MC_HALF_WIDTH, N_VARS, VARIABLES, Conditions
 
 __all__ = [
@@ -97,18 +99,29 @@ def distance_gradient(
     *,
     solver: Solver | None = None,
     t_max: float = DEFAULT_T_MAX,
+    backend: Backend = Auto(),
 ):
     """``(D, ∂D/∂x)`` at ``x: float[14]`` (Table 1 units; its dtype sets the precision).
 
     With a per-throw step rule (the default solver) the step is piecewise constant in
-    x: the gradient is that of the flight at this throw's step.
+    x: the gradient is that of the flight at this throw's step. ``backend``
+    (:func:`~discus_jax.batch.gradient_backend`): ``Auto()`` takes the native kernel's tangents
+    where they cover the configuration, ``XLA()`` reverse mode through the scan loop.
     """
+    x = jnp.asarray(x)
+    aero = default_aero() if aero is None else aero
+    chosen = gradient_backend(backend, aero, DEFAULT_SOLVER if solver is None else solver, x.dtype)
 
     def dist(v):
-        fl = simulate(v, conditions, aero, solver=solver, t_max=t_max, loop=Scan())
+        if isinstance(chosen, XLA):
+            fl = simulate(v, conditions, aero, solver=solver, t_max=t_max, loop=Scan())
+        else:
+            fl = jax.tree_util.tree_map(
+                lambda a: a[0], chosen.flights(v[None], conditions, aero, solver=solver or DEFAULT_SOLVER, t_max=t_max)
+            )
         return jnp.where(fl.landed, fl.distance, 0.0)
 
-    v, g = jax.jit(jax.value_and_grad(dist))(jnp.asarray(x))
+    v, g = jax.jit(jax.value_and_grad(dist))(x)
     return float(v), np.asarray(g)
 
 
@@ -172,13 +185,17 @@ def sensitivity(
     m: int = defaults.OAT_SAMPLES,
     solver: Solver | None = None,
     t_max: float = DEFAULT_T_MAX,
+    backend: Backend = Auto(),
 ) -> Sensitivity:
     """All of :class:`Sensitivity` for ``x: float[14]`` (Table 1 units).
 
     The gradient flies with ``(solver, t_max)``; the sampled quantities with
-    ``simulator`` (the same integrator, batched). Throws: 1 + 28 + 14 m + n.
+    ``simulator`` (the same integrator, batched), the gradient on ``backend``
+    (:func:`distance_gradient`). Throws: 1 + 28 + 14 m + n.
     """
-    d0, g = distance_gradient(jnp.asarray(x, jnp.float64), conditions, aero, solver=solver, t_max=t_max)
+    d0, g = distance_gradient(
+        jnp.asarray(x, jnp.float64), conditions, aero, solver=solver, t_max=t_max, backend=backend
+    )
     _, lm, lp = one_at_a_time_losses(x, simulator)
     k_oat, k_tot = jax.random.split(key)
     var_oat, var_oat_se = one_at_a_time_variance(x, simulator, k_oat, m)

@@ -9,9 +9,12 @@ state kept). :func:`refine` runs it for one design; :func:`polish_front` runs th
 steps (:func:`_iterate`) is the same Python loop for both: it records every iterate, and one
 more evaluation values the last.
 
-The refinement flies at a fixed step (inertial formulation, scan loop, so ``jax.grad``
-applies and the distance is smooth in x; the per-throw step rule is piecewise constant,
-hence discontinuous where it switches). The result is then estimated out of sample
+The refinement flies at a fixed step (inertial formulation; the distance is smooth in x, while
+the per-throw step rule is piecewise constant, hence discontinuous where it switches), on the
+backend :func:`discus_jax.batch.gradient_backend` picks for ``RefineConfig.backend`` (default
+:class:`~discus_jax.batch.Auto`): on a CPU the native kernel, differentiated by its forward-mode
+tangents of the 14 design variables (one kernel pass per SAA set and step), else XLA's scan loop
+in reverse mode (the reference). The result is then estimated out of sample
 (:mod:`discus_jax.refinement.evaluation`).
 """
 
@@ -30,8 +33,10 @@ import optax
 
 from .. import aero as _aero
 from .. import defaults
+from ..batch import Auto, Backend, gradient_backend
 from ..objectives import f2 as _f2
 from ..robustness import MonteCarlo, perturbations
+from ..solvers import InertialLawsonRK4
 from ..variables import N_VARS, Conditions, InputError
 from .box import GA_BOX, Box, Free
 from .objectives import Chebyshev, ExpectedLegal, Objective, Robust, chebyshev_weight, make_saa_objective, saa_throws
@@ -92,6 +97,8 @@ class RefineConfig(NamedTuple):
         tau: smoothing width of the sector indicator [m].
         dt: fixed integration step during refinement [s].
         t_max: flight-time bound during refinement [s] (a throw not landed counts 0 m).
+        backend: where the SAA throws fly and are differentiated (:func:`~discus_jax.batch.gradient_backend`:
+            ``Auto()`` the native kernel's tangents on a CPU where they cover the model, else XLA).
     """
 
     objective: Objective = ExpectedLegal()
@@ -102,6 +109,11 @@ class RefineConfig(NamedTuple):
     tau: float = defaults.SECTOR_TAU
     dt: float = defaults.REFINE_DT
     t_max: float = defaults.REFINE_T_MAX
+    backend: Backend = Auto()
+
+    def gradient_backend(self, aero: _aero.AeroModel, dtype) -> Backend:
+        """The resolved backend the SAA throws fly on (:func:`~discus_jax.batch.gradient_backend`)."""
+        return gradient_backend(self.backend, aero, InertialLawsonRK4(step=self.dt), dtype)
 
     def validate(self) -> RefineConfig:
         if int(self.steps) < 1:
@@ -261,7 +273,16 @@ def refine(
     """
     config, aero, fixed, dtype, delta = _prepare(x0, aero, config, fixed, box)
     x0 = np.asarray(x0, dtype=float)
-    J = make_saa_objective(config.objective, delta, conditions, aero, tau=config.tau, dt=config.dt, t_max=config.t_max)
+    J = make_saa_objective(
+        config.objective,
+        delta,
+        conditions,
+        aero,
+        tau=config.tau,
+        dt=config.dt,
+        t_max=config.t_max,
+        backend=config.gradient_backend(aero, dtype),
+    )
     free = Free.of(fixed, box)
     tx = config.transform()
     step = jax.jit(_make_step(lambda x: J(x), tx, free))
@@ -354,9 +375,10 @@ def polish_front(
     config, aero, fixed, dtype, delta = _prepare(X0, aero, config, fixed, box)
     X0 = np.atleast_2d(np.asarray(X0, dtype=float))
     k = X0.shape[0]
+    backend = config.gradient_backend(aero, dtype)
 
     def throws(x):
-        return saa_throws(x, delta, conditions, aero, tau=config.tau, dt=config.dt, t_max=config.t_max)
+        return saa_throws(x, delta, conditions, aero, tau=config.tau, dt=config.dt, t_max=config.t_max, backend=backend)
 
     def J(x, w):
         t = throws(x)

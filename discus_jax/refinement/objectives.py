@@ -35,6 +35,7 @@ import numpy as np
 from .. import aero as _aero
 from ..objectives import CHEB_IDEAL, CHEB_SCALE, chebyshev
 from ..objectives import f2 as _f2
+from ..batch import XLA, Backend
 from ..robustness import Throws, perturbed_designs
 from ..solvers import InertialLawsonRK4
 from ..throw import Scan, simulate
@@ -133,15 +134,22 @@ def saa_throws(
     dt: float,
     t_max: float,
     samples: bool = True,
+    backend: Backend | None = None,
 ) -> Throws:
-    """Traceable and reverse-differentiable: the :class:`~discus_jax.robustness.Throws` ``[1 + n]`` of
-    ``x: float[14]`` and its SAA set ``delta: float[n, 14]`` (``[1]``, the nominal throw only, without
-    ``samples``), flown at the fixed step ``dt`` (inertial formulation, :class:`~discus_jax.throw.Scan`
-    loop) with the sector indicator smoothed over ``tau`` [m]."""
+    """Traceable and differentiable (``jax.grad``): the :class:`~discus_jax.robustness.Throws` ``[1 + n]``
+    of ``x: float[14]`` and its SAA set ``delta: float[n, 14]`` (``[1]``, the nominal throw only, without
+    ``samples``), flown at the fixed step ``dt`` (inertial formulation) with the sector indicator smoothed
+    over ``tau`` [m]. ``backend``: None or :class:`~discus_jax.batch.XLA` flies the throws in XLA
+    (``vmap`` of :func:`~discus_jax.throw.simulate`, :class:`~discus_jax.throw.Scan` loop: the reference,
+    reverse mode through the steps); a resolved :class:`~discus_jax.batch.Native` in the native kernel,
+    differentiated by its forward-mode tangents (:func:`discus_jax.batch.gradient_backend` picks it)."""
     x = jnp.asarray(x, delta.dtype)
     xs = perturbed_designs(x[None], delta[None])[0] if samples else x[None]
     solver = InertialLawsonRK4(step=dt)
-    fl = jax.vmap(lambda xi: simulate(xi, conditions, aero, solver=solver, t_max=t_max, loop=Scan()))(xs)
+    if backend is None or isinstance(backend, XLA):
+        fl = jax.vmap(lambda xi: simulate(xi, conditions, aero, solver=solver, t_max=t_max, loop=Scan()))(xs)
+    else:
+        fl = backend.flights(xs, conditions, aero, solver=solver, t_max=t_max)
     return Throws.of(fl, tau)
 
 
@@ -154,16 +162,19 @@ def make_saa_objective(
     tau: float,
     dt: float,
     t_max: float,
+    backend: Backend | None = None,
 ) -> Callable:
     """``J(x: float[14]) -> (J, aux)``: ``objective``'s SAA on the fixed set ``delta: float[n, 14]``
-    (:func:`saa_throws`). ``aux``: nominal distance and g1 [m], and counts of the perturbed throws
+    (:func:`saa_throws`, flown on ``backend``). ``aux``: nominal distance and g1 [m], and counts of the perturbed throws
     outside the sector and of the throws not landed."""
     if aero is None:
         aero = _aero.default_model()
     delta = jnp.asarray(delta)
 
     def J(x):
-        t = saa_throws(x, delta, conditions, aero, tau=tau, dt=dt, t_max=t_max, samples=objective.uses_samples)
+        t = saa_throws(
+            x, delta, conditions, aero, tau=tau, dt=dt, t_max=t_max, samples=objective.uses_samples, backend=backend
+        )
         aux = {
             "distance": t.distance[0],
             "g1": t.g1[0],

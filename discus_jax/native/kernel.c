@@ -1098,6 +1098,7 @@ typedef struct {
 
 typedef struct {
     TLane t[LANES];
+    real zmin0[LANES]; /* the lowest point before the step */
     real *ctab; /* [LANES, ts, TDIR] the curves' tangents */
     real *rec;  /* [NREC, LANES] */
 } TBlock;
@@ -1296,18 +1297,24 @@ ALWAYS_INLINE void tangent_lane(const Ctx *C, const Block *B, TBlock *TB, int j,
     if (zf) TLOOP t->zmin[d] = zf == 2 ? (real)0 : t->p[2][d];
 }
 
-/* step_lane (without hysteresis) recording the step, and the zmin update (S_Z). */
-ALWAYS_INLINE void step_lane_rec(const Ctx *C, Block *B, const Tab T, int j, real *rec, const int aero, const int grid,
-                                 const int spline) {
+/* The record of lane j's next step (S_*, D_*): the step taken once more on a copy of the lane, with the
+ * record pointer, its result discarded. The lane itself is stepped by step_lane, the forward kernel's
+ * own code (the recording copy differs from it only in what the compiler may contract into FMAs, so the
+ * primal results stay the forward kernel's bit for bit; the record's values are within an ulp or so). */
+ALWAYS_INLINE void record_lane(const Ctx *C, const Block *B, const Tab T, int j, real *rec, const int aero, const int grid,
+                               const int spline) {
     const int sep = B->sep[j];
     Lane L = get_lane(&B->s, j);
     advance_lane(C, B, T, j, &L, B->h[j], sep, rec, aero, grid, spline, 0);
     end_deriv(C, B, T, j, &L, sep, rec + S_DER(3) * LANES, aero, grid, spline, 0);
-    put_lane(&B->s, j, &L);
+}
+
+/* The zmin update of the step just taken (S_Z: 0 kept, 1 took z, 2 took the ground), from the lowest
+ * point before it (zmin0) and the new height. */
+ALWAYS_INLINE void record_zmin(const Block *B, const real *zmin0, int j, real *rec) {
     const real z1 = B->s.pz[j];
     const real zc = z1 >= (real)0 ? (real)0 : z1;
-    RW(S_Z, B->zmin[j] < zc ? (real)0 : (z1 >= (real)0 ? (real)2 : (real)1));
-    close_lane(B, j);
+    RW(S_Z, zmin0[j] < zc ? (real)0 : (z1 >= (real)0 ? (real)2 : (real)1));
 }
 
 /* The tangent pass of a step: the tangents of each live lane over its record (tangent_lane), one lane at a
@@ -1322,18 +1329,21 @@ TPASS_VARIANT(tpass_lin, 1, 0)
 TPASS_VARIANT(tpass_spl, 1, 1)
 #undef TPASS_VARIANT
 
-/* The tangent step variants (no hysteresis): the recording vector pass over the lanes (step_lane_rec: the
- * forward step, bit for bit, and its record), then the tangent pass (TPASS). */
+/* The tangent step variants (no hysteresis): the recording vector pass over the lanes (record_lane), the
+ * forward step itself (step_lane, as STEP_VARIANT takes it), the zmin record, then the tangent pass (TPASS). */
 #define TSTEP_VARIANT(NAME, AERO, GRID, SPLINE, TPASS)                                                            \
     static void NAME(const Ctx *restrict C, Block *restrict B, TBlock *restrict TB, const real *restrict tab,     \
                      const real *restrict grid, const real *restrict gpad, const int32_t *restrict cbase) {       \
         real *restrict rec = (real *)__builtin_assume_aligned(TB->rec, 64);                                       \
         Tab T = tab_view(C, B);                                                                                   \
         T.tab = tab, T.grid = grid, T.gpad = gpad, T.cbase = cbase;                                               \
+        for (int j = 0; j < LANES; j++) record_lane(C, B, T, j, rec, AERO, GRID, SPLINE);                         \
+        memcpy(TB->zmin0, B->zmin, sizeof B->zmin);                                                               \
         memcpy(B->s0.px, B->s.px, sizeof B->s.px), memcpy(B->s0.py, B->s.py, sizeof B->s.py);                     \
         memcpy(B->s0.pz, B->s.pz, sizeof B->s.pz), memcpy(B->s0.vx, B->s.vx, sizeof B->s.vx);                     \
         memcpy(B->s0.vy, B->s.vy, sizeof B->s.vy), memcpy(B->s0.vz, B->s.vz, sizeof B->s.vz);                     \
-        for (int j = 0; j < LANES; j++) step_lane_rec(C, B, T, j, rec, AERO, GRID, SPLINE);                       \
+        for (int j = 0; j < LANES; j++) step_lane(C, B, T, j, AERO, GRID, SPLINE, 0);                             \
+        for (int j = 0; j < LANES; j++) record_zmin(B, TB->zmin0, j, rec);                                        \
         TPASS(C, B, TB);                                                                                          \
     }
 /* the seven tangent step variants (tests/test_native_build.py checks that the recording passes of the

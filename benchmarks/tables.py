@@ -138,8 +138,36 @@ def commands(res: dict) -> str:
     )
 
 
+def gradients(res: dict) -> str:
+    """``gradients.py``: the native kernel's gradient rate (14 tangents) beside its forward rate, and the
+    agreement with XLA's derivatives."""
+    rows = [
+        "| precision | forward [traj/s] | gradients, 14 tangents [traj/s] | forward / gradient | native vs XLA (max relative) |"
+    ]
+    rows.append("|---|---|---|---|---|")
+    for name in ("float32", "float64"):
+        r = res.get(name)
+        if not r:
+            continue
+        a = r.get("agreement")
+        agree = (
+            "—"
+            if not a
+            else f"{a['max_relative']:.1e} on {a['releases']:,} releases (<= {a['limit']:g}: {'met' if a['met'] else 'missed'})"
+        )
+        rows.append(
+            f"| {name} | {_rate(r['forward_traj_per_s'])} | {_rate(r['gradient_traj_per_s'])} | {r['ratio']:.1f} | {agree} |"
+        )
+    threads = res.get("threads")
+    return (
+        "\n".join(rows)
+        + f"\n\n`python benchmarks/gradients.py` ({threads or 'all'} thread(s), {res.get('step_s')} s fixed step, "
+        f"{res.get('t_max_s')} s bound); {machine_line(res.get('machine'), res.get('load_average'))}.\n"
+    )
+
+
 #: Result kinds by the start of their file name.
-KINDS = {"throughput": throughput, "native": native, "commands": commands}
+KINDS = {"throughput": throughput, "native": native, "commands": commands, "gradients": gradients}
 
 
 def render(path: Path, res: dict | None = None) -> str | None:

@@ -121,7 +121,9 @@ def check_tangent_variants(report: str, what: str) -> None:
     directions (a ``TLOOP`` line) vectorized, none missed."""
     src = build.SOURCE.read_text().splitlines()
     lines = {m.group(1): n for n, t in enumerate(src, 1) if (m := re.match(r"TSTEP_VARIANT\((tstep_\w+),", t))}
-    assert set(TANGENT_VARIANTS) <= set(lines), f"kernel.c lacks tangent step variants {set(TANGENT_VARIANTS) - set(lines)}"
+    assert set(TANGENT_VARIANTS) <= set(lines), (
+        f"kernel.c lacks tangent step variants {set(TANGENT_VARIANTS) - set(lines)}"
+    )
     tloop = {n for n, t in enumerate(src, 1) if re.search(r"\bTLOOP\b", t) and not t.lstrip().startswith("#define")}
     counts: dict[int, list[int]] = {}
     for m in REPORT.finditer(report):

@@ -52,7 +52,9 @@ def outputs(fl):
 
 
 def native_jacobian(X):
-    f = jax.vmap(jax.jacfwd(lambda x: outputs(Native().flights(x[None], COND, default_aero(), solver=SOLVER, t_max=T_MAX))[0]))
+    f = jax.vmap(
+        jax.jacfwd(lambda x: outputs(Native().flights(x[None], COND, default_aero(), solver=SOLVER, t_max=T_MAX))[0])
+    )
     return np.asarray(jax.jit(f)(X))
 
 
@@ -85,7 +87,9 @@ def test_native_jacobian_matches_xla(dtype, tol):
     J = native_jacobian(jnp.asarray(X, dtype))
     assert np.all(np.isfinite(J))
     rel = row_relative(J.astype(np.float64), ref)
-    assert rel.max() <= tol, f"{np.dtype(dtype).name}: largest relative gap {rel.max():.2e} at {np.unravel_index(rel.argmax(), rel.shape)}"
+    assert rel.max() <= tol, (
+        f"{np.dtype(dtype).name}: largest relative gap {rel.max():.2e} at {np.unravel_index(rel.argmax(), rel.shape)}"
+    )
 
 
 @pytest.mark.parametrize("dtype", [np.float32, np.float64])

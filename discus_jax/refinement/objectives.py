@@ -33,9 +33,9 @@ import jax.numpy as jnp
 import numpy as np
 
 from .. import aero as _aero
+from ..batch import XLA, Backend
 from ..objectives import CHEB_IDEAL, CHEB_SCALE, chebyshev
 from ..objectives import f2 as _f2
-from ..batch import XLA, Backend
 from ..robustness import Throws, perturbed_designs
 from ..solvers import InertialLawsonRK4
 from ..throw import Scan, simulate

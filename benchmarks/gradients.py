@@ -35,7 +35,7 @@ sys.path.insert(0, str(HERE))
 from machine import machine_info, result_tag, write_json  # noqa: E402
 
 from discus_jax.batch import Native  # noqa: E402
-from discus_jax.solvers import DEFAULT_SOLVER, InertialLawsonRK4  # noqa: E402
+from discus_jax.solvers import DEFAULT_SOLVER, InertialLawsonRK4, Solver  # noqa: E402
 from discus_jax.throw import Scan, default_aero, simulate  # noqa: E402
 from discus_jax.variables import GA_HIGH, GA_LOW, MC_HALF_WIDTH, SWEET_SPOT, Conditions  # noqa: E402
 
@@ -57,7 +57,7 @@ def best_of(fn, x, k=3) -> float:
     return min(ts)
 
 
-def rates(n: int, threads: int | None, dtype, solver=SOLVER, t_max=T_MAX) -> dict:
+def rates(n: int, threads: int | None, dtype, solver: Solver = SOLVER, t_max: float = T_MAX) -> dict:
     cond, model, be = Conditions(), default_aero(), Native(threads=threads)
     X = jnp.asarray(SWEET_SPOT + np.random.default_rng(0).uniform(-1, 1, (n, 14)) * MC_HALF_WIDTH, dtype)
     fwd = jax.jit(lambda X: outputs(be.flights(X, cond, model, solver=SOLVER, t_max=T_MAX)))
@@ -68,7 +68,7 @@ def rates(n: int, threads: int | None, dtype, solver=SOLVER, t_max=T_MAX) -> dic
         )
 
     tf, tg = best_of(fwd, X), best_of(jax.jit(jac), X)
-    return {"n": n, "forward_traj_per_s": n / tf, "gradient_traj_per_s": n / tg, "ratio": tf / tg}
+    return {"n": n, "forward_traj_per_s": n / tf, "gradient_traj_per_s": n / tg, "ratio": tg / tf}
 
 
 def agreement(m: int, dtype) -> dict:

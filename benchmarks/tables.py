@@ -142,7 +142,7 @@ def gradients(res: dict) -> str:
     """``gradients.py``: the native kernel's gradient rate (14 tangents) beside its forward rate, and the
     agreement with XLA's derivatives."""
     rows = [
-        "| precision | forward [traj/s] | gradients, 14 tangents [traj/s] | forward / gradient | native vs XLA (max relative) |"
+        "| precision, step | forward [traj/s] | gradients, 14 tangents [traj/s] | forward / gradient rate | native vs XLA (max relative) |"
     ]
     rows.append("|---|---|---|---|---|")
     for name in ("float32", "float64"):
@@ -155,14 +155,21 @@ def gradients(res: dict) -> str:
             if not a
             else f"{a['max_relative']:.1e} on {a['releases']:,} releases (<= {a['limit']:g}: {'met' if a['met'] else 'missed'})"
         )
+        cost = r["forward_traj_per_s"] / r["gradient_traj_per_s"]
         rows.append(
-            f"| {name} | {_rate(r['forward_traj_per_s'])} | {_rate(r['gradient_traj_per_s'])} | {r['ratio']:.1f} | {agree} |"
+            f"| {name}, fixed step | {_rate(r['forward_traj_per_s'])} | {_rate(r['gradient_traj_per_s'])} | {cost:.1f} | {agree} |"
         )
+        q = r.get("step_rule")
+        if q:
+            cost = q["forward_traj_per_s"] / q["gradient_traj_per_s"]
+            rows.append(
+                f"| {name}, step rule | {_rate(q['forward_traj_per_s'])} | {_rate(q['gradient_traj_per_s'])} | {cost:.1f} | |"
+            )
     threads = res.get("threads")
     return (
         "\n".join(rows)
-        + f"\n\n`python benchmarks/gradients.py` ({threads or 'all'} thread(s), {res.get('step_s')} s fixed step, "
-        f"{res.get('t_max_s')} s bound); {machine_line(res.get('machine'), res.get('load_average'))}.\n"
+        + f"\n\n`python benchmarks/gradients.py` ({threads or 'all'} thread(s), fixed step {res.get('step_s')} s with a "
+        f"{res.get('t_max_s')} s bound, step rule with 20 s; load at the end {float((res.get('load_average_end') or [0])[0]):.1f}); {machine_line(res.get('machine'), res.get('load_average'))}.\n"
     )
 
 

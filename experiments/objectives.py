@@ -3,8 +3,8 @@
     python experiments/objectives.py [RUN ...] [--n 4000] [--seed 4000] [--out DIR] [--tables]
 
 Each RUN is a run folder of ``discus-jax optimize`` (default: the paper study with the seed's
-objectives, ``experiments/results/paper_study``, and the same study with ``--objective
-expected-legal``, ``experiments/results/paper_study_expected_legal``). For every run, each
+objectives, ``experiments/results/objectives/distance``, and the same study with ``--objective
+expected-legal``, ``experiments/results/objectives/expected_legal``). For every run, each
 sweet-spot rule's pick (``sweet_spot.json``: the rule the run used and the other rules' picks,
 :data:`discus_jax.objectives.SWEET_SPOT_RULES`) is flown again on ``--n`` fresh perturbed
 throws (Table 1's MC ranges) from keys independent of the run's: the figures a coach acts on
@@ -46,7 +46,7 @@ from discus_jax.batch import make_batch_simulator
 from discus_jax.optimization.checkpoint import read_run_config
 from discus_jax.optimization.outputs import read_pareto
 
-RUNS = (ROOT / "experiments/results/paper_study", ROOT / "experiments/results/paper_study_expected_legal")
+RUNS = (ROOT / "experiments/results/objectives/distance", ROOT / "experiments/results/objectives/expected_legal")
 OUT = ROOT / "experiments/results/objectives"
 
 

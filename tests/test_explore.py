@@ -116,7 +116,7 @@ def test_conditions_reach_the_throw(server, capsys):
     [
         (["--gamma", "200"], {"design": {"gamma": 200}}),
         (["--mass", "0"], {"design": {"mass": 0}}),
-        (["--r", "25"], {"design": {"r": 25}}),
+        (["--r", "35"], {"design": {"r": 35}}),  # |R| <= 30 rev/s (spin-stabilised discs)
         (["--speed", "50"], {"conditions": {"speed": 50}}),
         (["--rho", "0"], {"conditions": {"rho": 0}}),
         (["--release", "1", "1", "0.5"], {"conditions": {"release": [1, 1, 0.5]}}),

@@ -225,8 +225,9 @@ def register(sub):
         "optimize",
         help="robust multi-objective optimization (Pareto front of distance vs F2)",
         description="Maximize distance (F1, eq 17) and robustness (minimize F2, eq 18) subject to the sector "
-        "(g1, eq 19) over the 14 variables of Table 1. Interrupt at any time; continue with --resume DIR. "
-        + F.precision("optimize"),
+        "(g1, eq 19) over the 14 variables of Table 1, within Table 1's GA ranges (the seed's, for its 1 kg "
+        "discus; optimize takes no --implement: refine's box follows one). Interrupt at any time; continue with "
+        "--resume DIR. " + F.precision("optimize"),
     )
     p.add_argument("--algorithm", choices=tuple(ALGORITHMS), default="nsga2")
     p.add_argument(

@@ -78,6 +78,7 @@ __all__ = [
     "check_samples",
     "evaluate",
     "evaluate_batched",
+    "f2_control_variate",
     "fly",
     "make_robust_evaluator",
     "perturbations",
@@ -265,6 +266,42 @@ def pool_robustness(a: Robustness, b: Robustness) -> Robustness:
         expected_legal_se=comb(a.expected_legal_se, b.expected_legal_se),
         n=n,
     )
+
+
+def f2_control_variate(t: Throws, delta, gradient, half_width=None):
+    r"""Eq (18)'s F2 with a first-order control variate, and its standard error (``float[pop]`` each).
+
+    With the perturbations ``Δ_i = δ_i ⊙ h`` (``delta: float[pop, n, 14]``, δ in [-1, 1]; any
+    sampler whose every point is uniform on the box: :class:`MonteCarlo`, :class:`SobolShift`,
+    :class:`LatinHypercube`) and ``gradient: float[pop, 14]`` the candidate's ``∂D/∂x`` (Table 1
+    units, e.g. :func:`discus_jax.sensitivities.distance_gradient`), the linearized loss
+    ``c_i = (g · Δ_i)^2`` has the known mean ``E[c] = Σ_k g_k^2 h_k^2 / 3`` (independent uniform
+    components: ``E[Δ_k^2] = h_k^2 / 3``, ``E[Δ_j Δ_k] = 0``), so with ``s_i = (FD_i - FD_c)^2``::
+
+        S_cv = (Σ_i (s_i - c_i) + n E[c]) / (n - 1)
+
+    has the expectation of eq (18)'s ``S = Σ_i s_i / (n - 1)`` whatever ``g`` is (unbiased; an
+    inexact gradient only costs variance), and ``F2 = sqrt(max(S_cv, 0))``. Standard error:
+    ``SE(S_cv) = sqrt(n Var(s - c)) / (n - 1)``, ``SE(F2) = SE(S_cv) / (2 F2)``.
+
+    It pays only where the distance is close to linear over Table 1's MC box; at Table 2's
+    design the distance is strongly nonlinear in the five release angles over ±5° and it
+    removes a fraction of the variance only (``experiments/f2_estimators.py``, its table in
+    ``experiments/results/f2_estimators/summary.md``).
+    """
+    from .variables import MC_HALF_WIDTH
+
+    h = jnp.asarray(MC_HALF_WIDTH if half_width is None else half_width, jnp.result_type(float))
+    fd, fc = jnp.asarray(t.distance[..., 1:]), jnp.asarray(t.distance[..., 0])
+    n = fd.shape[-1]
+    g = jnp.asarray(gradient)
+    s = (fd - fc[..., None]) ** 2
+    c = jnp.einsum("...ik,...k->...i", jnp.asarray(delta) * h, g) ** 2
+    ec = jnp.sum(g**2 * h**2, axis=-1) / 3.0
+    sc = (jnp.sum(s - c, axis=-1) + n * ec) / (n - 1)
+    f2 = jnp.sqrt(jnp.maximum(sc, 0.0))
+    se_s = jnp.sqrt(n * jnp.var(s - c, axis=-1, ddof=1)) / (n - 1)
+    return f2, jnp.where(f2 > 0, se_s / (2.0 * jnp.where(f2 > 0, f2, 1.0)), 0.0)
 
 
 # ----------------------------------------------------------------------------- host level

@@ -364,3 +364,18 @@ def test_f2_sampling_quick(tmp_path):
         if v["slope_log_sd_per_log_n"] < 0:
             assert np.isfinite(v["n_to_match_fit"]) and v["n_to_match_fit"] > 0
     assert "Samples to match" in (out / "f2_sampling.md").read_text()
+
+
+def test_f2_estimators_quick(tmp_path):
+    out = tmp_path / "est"
+    _run("f2_estimators.py", out)
+    res = json.loads((out / "summary.json").read_text())
+    est = res["estimators"]
+    assert set(est) == {"mc", "lhs", "sobol", "antithetic", "cv (mc)", "cv (lhs)", "cv2 (mc)"}
+    ref = res["reference"]["f2_m"]
+    for name, r in est.items():
+        assert abs(r["mean_m"] - ref) < 0.25 * ref, name  # every estimator is unbiased
+        assert 0 < r["sd_m"] < ref and r["trajectories"] >= res["n"] + 1
+    assert est["mc"]["efficiency_vs_mc"] == 1.0 and res["gradient_in_forward_throws"] > 0
+    assert 0.5 < res["limit"]["r2_distance"] <= 1 and 0 < res["limit"]["var_ratio"] < 1
+    assert "The limit of control variates" in (out / "summary.md").read_text()

@@ -14,6 +14,7 @@ a temporary folder.
 
 import json
 import os
+import platform
 import queue
 import re
 import subprocess
@@ -245,10 +246,70 @@ def test_malformed_post_gets_a_json_error_and_the_server_goes_on(driver):
     assert meta_status == 200
 
 
-def test_response_times(driver):
-    """30 slider moves of the release angle (Table 2's design otherwise): input -> distance and views
-    drawn, and -> F2 figures."""
-    driver.find_element("id", "reset_table2").click()
+def cpu_model() -> str:
+    """The CPU model and its widest vector ISA, from /proc/cpuinfo (for the recorded figures)."""
+    model, flags = platform.machine(), set()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            key, _, val = line.partition(":")
+            if key.strip() == "model name" and model == platform.machine():
+                model = val.strip()
+            elif key.strip() in ("flags", "Features") and not flags:
+                flags = set(val.split())
+    except OSError:
+        pass
+    isa = next((i for i in ("avx512f", "avx2", "asimd") if i in flags), "vector ISA unknown")
+    return f"{model} ({isa})"
+
+
+RESPONSE_STARTS = {"table2": "Table 2's design", "member0": "the front's member 0"}
+
+
+def record_response_times(start: str, row: dict) -> None:
+    """With ``DISCUS_JAX_RESPONSE_TIMES=DIR`` set, keep this start's figures in ``DIR/explore_response.json``
+    and write the table ``DIR/explore_response.md`` (docs/explore.md includes
+    ``benchmarks/results/explore_response.md``)."""
+    folder = os.environ.get("DISCUS_JAX_RESPONSE_TIMES")
+    if not folder:
+        return
+    path = Path(folder) / "explore_response.json"
+    res = json.loads(path.read_text()) if path.is_file() else {}
+    res[start] = row
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(res, indent=2) + "\n")
+    lines = [
+        "| design, γ 32-44° | load average | slider -> distance and views: median / 95th pct (server) "
+        "| slider -> F2 figures: median / 95th pct (server) | machine |",
+        "|---|---:|---:|---:|---|",
+    ]
+    for k in RESPONSE_STARTS:
+        if k in res:
+            r = res[k]
+            lines.append(
+                f"| {RESPONSE_STARTS[k]} | {r['load']:.1f} | {r['throw'][0]:.0f} / {r['throw'][1]:.0f} ms "
+                f"({r['throw'][2]:.0f} ms) | {r['robust'][0]:.0f} / {r['robust'][1]:.0f} ms ({r['robust'][2]:.0f} ms) "
+                f"| {r['machine']}, {r['date']} |"
+            )
+    lines += [
+        "",
+        "`DISCUS_JAX_RESPONSE_TIMES=benchmarks/results pytest -s -n0 tests/test_explore_browser.py -k response`",
+    ]
+    (Path(folder) / "explore_response.md").write_text("\n".join(lines) + "\n")
+
+
+@pytest.mark.parametrize("start", list(RESPONSE_STARTS))
+def test_response_times(driver, start):
+    """30 slider moves of the release angle from Table 2's design or the front's member 0: input ->
+    distance and views drawn, and -> F2 figures."""
+    if start == "table2":
+        driver.find_element("id", "reset_table2").click()
+    else:
+        from selenium.webdriver.common.action_chains import ActionChains
+
+        ActionChains(driver).move_to_element(
+            driver.find_element("css selector", '#front [data-member="0"]')
+        ).click().perform()
+        wait(driver, "return window.explore.state.selected === 0", 30)
     settle(driver)
     moves = np.linspace(32.0, 44.0, 30)
     js = """const s = document.getElementById('gamma_slider'); s.value = arguments[0];
@@ -271,6 +332,17 @@ def test_response_times(driver):
         f"\nslider -> distance and views drawn: median {np.median(t):.0f} ms, 95th percentile {np.percentile(t, 95):.0f} ms "
         f"(server {np.median(ts):.0f} ms)\nslider -> F2 figures: median {np.median(r):.0f} ms, 95th percentile "
         f"{np.percentile(r, 95):.0f} ms (server {np.median(rs):.0f} ms); 30 moves, load average {load:.2f}"
+    )
+    pc = lambda a: [float(np.median(a)), float(np.percentile(a, 95))]  # noqa: E731
+    record_response_times(
+        start,
+        {
+            "load": load,
+            "throw": pc(t) + [float(np.median(ts))],
+            "robust": pc(r) + [float(np.median(rs))],
+            "machine": f"{cpu_model()}, {os.cpu_count()} cores",
+            "date": time.strftime("%Y-%m-%d"),
+        },
     )
     # not the 150 / 500 ms targets (they depend on the machine's load), but no recompilation per move
     assert np.median(t) < 2000 and np.median(r) < 4000

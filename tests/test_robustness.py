@@ -19,6 +19,7 @@ from discus_jax.robustness import (
     Throws,
     evaluate,
     evaluate_batched,
+    f2_control_variate,
     make_robust_evaluator,
     perturbations,
     pool_robustness,
@@ -346,3 +347,47 @@ def test_flight_objectives_eq17_and_the_sector_violation():
     f1, cv = flight_objectives(fl)
     np.testing.assert_array_equal(np.asarray(f1), [-70.0, -65.0, 0.0])
     np.testing.assert_array_equal(np.asarray(cv), [0.0, 1.5, NOT_LANDED_VIOLATION])
+
+
+def _linear_throws(g, delta, extra=None):
+    """Throws [pop, 1 + n] whose distance is 70 m + g·Δ (+ ``extra(δ)``): index 0 the nominal."""
+    h = np.asarray(MC_HALF_WIDTH)
+    e = np.einsum("pnk,pk->pn", delta * h, g) + (0.0 if extra is None else extra(delta))
+    d = 70.0 + np.concatenate([np.zeros((len(g), 1)), e], axis=1)
+    return Throws(d, d, np.ones(d.shape, bool), np.ones(d.shape))
+
+
+def test_control_variate_is_exact_for_a_linear_distance():
+    """s = c exactly: every sample set gives sqrt(n E[c] / (n - 1)), E[c] = Σ g² h² / 3, with SE 0."""
+    rng = np.random.default_rng(3)
+    g = rng.normal(size=(4, N_VARS)) / np.asarray(MC_HALF_WIDTH)
+    delta = np.asarray(perturbations(jax.random.PRNGKey(0), 4, 50, dtype=jnp.float64))
+    f2, se = f2_control_variate(_linear_throws(g, delta), delta, g)
+    ec = np.sum(g**2 * np.asarray(MC_HALF_WIDTH) ** 2, axis=1) / 3
+    np.testing.assert_allclose(np.asarray(f2), np.sqrt(50 * ec / 49), rtol=1e-12)
+    np.testing.assert_allclose(np.asarray(se), 0.0, atol=1e-9)
+    # eq (18) on the same throws scatters about it
+    plain = np.asarray(robustness_stats(_linear_throws(g, delta)).f2)
+    assert np.all(np.abs(plain / np.sqrt(50 * ec / 49) - 1) > 1e-3)
+
+
+@pytest.mark.parametrize("sampler", [MonteCarlo(), LatinHypercube(), SobolShift(seed=2)])
+def test_control_variate_is_unbiased_with_a_wrong_gradient_and_its_se_is_right(sampler):
+    """A nonlinear distance and a gradient 30 % off: the mean of S_cv over 2,000 sample sets is
+    eq (18)'s expectation n/(n - 1) E[s] (known in closed form), and the delta-method SE matches the
+    scatter (conservative for Sobol' and LHS); a control variate with its mean off by 10 % would be found out."""
+    rng = np.random.default_rng(4)
+    h = np.asarray(MC_HALF_WIDTH)
+    g = rng.normal(size=N_VARS) / h
+    m, n = 2000, 50
+    delta = np.asarray(perturbations(jax.random.PRNGKey(1), m, n, sampler, dtype=jnp.float64))
+    t = _linear_throws(np.broadcast_to(g, (m, N_VARS)), delta, lambda d: 1.5 * d[..., 0] ** 2)
+    f2, se = (np.asarray(a) for a in f2_control_variate(t, delta, np.broadcast_to(1.3 * g, (m, N_VARS))))
+    es = np.sum(g**2 * h**2) / 3 + 1.5**2 / 5  # E[(g·Δ)^2] + E[(1.5 δ_0^2)^2]; the cross term is odd
+    s_cv = f2**2
+    assert abs(s_cv.mean() - n * es / (n - 1)) < 4 * s_cv.std() / np.sqrt(m)
+    assert abs(s_cv.mean() - 1.1 * n * es / (n - 1)) > 4 * s_cv.std() / np.sqrt(m)
+    if isinstance(sampler, MonteCarlo):
+        np.testing.assert_allclose(np.median(se), f2.std(), rtol=0.25)
+    else:  # i.i.d. formula: conservative for the stratified samplers
+        assert np.median(se) > 0.8 * f2.std()

@@ -178,9 +178,10 @@
     $("land_y").textContent = fmt(t.landed ? t.y_m : null, 2);
     $("throw_message").hidden = !t.message;
     $("throw_message").textContent = t.message || "";
-    request("robust");
+    // the views first, then the F2 figures: on two cores the server's F2 work would share them
     await window.ExploreViews.drawViews(t, state.meta, state.ghost);
     done("throw", seq, true, t.server_ms);
+    request("robust");
   }
 
   // ------------------------------------------------------------------ robustness

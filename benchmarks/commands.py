@@ -48,6 +48,41 @@ def timed(args: list[str], env: dict, cwd: Path) -> float:
     return wall
 
 
+def in_process(diffs: list[dict]) -> list[dict]:
+    """The same long sweeps' throws in this process, warm (the second of two calls): the batch
+    simulator the command builds (its defaults: float32, the default solver, ``Auto()``), its
+    ``in_chunks`` as the command calls it; beside each, the rate from outside as a share of it."""
+    from discus_jax.batch import make_batch_simulator
+    from discus_jax.sweep import grid_designs, parse_grid, random_designs
+    from discus_jax.variables import SWEET_SPOT
+
+    sim = make_batch_simulator()
+    sets = {
+        "grid: 408k minus 2k": grid_designs(SWEET_SPOT, [parse_grid(GRID_LARGE[1]), parse_grid(GRID_LARGE[3])]),
+        "GA box: 102k minus 2k": random_designs(102_000, 0),
+    }
+    out = []
+    for d in diffs:
+        X = sets[d["label"]]
+        for _ in range(2):
+            t0 = time.perf_counter()
+            sim.in_chunks(X)
+            wall = time.perf_counter() - t0
+        rate = len(X) / wall
+        out.append(
+            {
+                "label": d["label"].split(":")[0] + f": {len(X):,} throws in process",
+                "throws": len(X),
+                "wall_s": wall,
+                "throws_per_s": rate,
+                "outside_share": d["throws_per_s"] / rate,
+                "backend": type(sim.backend).__name__,
+            }
+        )
+        print(f"in process, {out[-1]['label']}: {rate:,.0f} throws/s (outside: {100 * out[-1]['outside_share']:.0f} %)")
+    return out
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--paper", action="store_true", help="also time optimize --preset paper (several minutes)")
@@ -117,8 +152,10 @@ def main(argv=None) -> int:
         dw = last[big] - last[small]
         diffs.append({"label": label, "wall_s": dw, "throws": n, "throws_per_s": n / dw if dw > 0 else float("inf"),
                       "note": "the long sweep's rate from outside (start-up and compile cancel)"})  # fmt: skip
+    kernel = in_process(diffs)
     res = {
         "machine": info,
+        "kernel_in_process": kernel,
         "loadavg_end": list(os.getloadavg()),
         "rounds": rounds,
         "commands": cmds,

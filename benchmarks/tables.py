@@ -130,6 +130,11 @@ def commands(res: dict) -> str:
             f"| {d['label']} | {d['wall_s']:.1f} (difference) | {d['throws']:,} | **{d['throws_per_s']:,.0f}** | "
             f"{d.get('note', '')} |"
         )
+    for k in res.get("kernel_in_process", []):
+        rows.append(
+            f"| {k['label']} ({k['backend']}, warm) | {k['wall_s']:.1f} | {k['throws']:,} | {k['throws_per_s']:,.0f} | "
+            f"the kernel's rate as the command calls it; from outside {100 * k['outside_share']:.0f} % of it |"
+        )
     cache = res.get("compilation_cache", "")
     return (
         "\n".join(rows)

@@ -4,7 +4,9 @@
 
 Each RUN is a run folder of ``discus-jax optimize`` (default: the paper study with the seed's
 objectives, ``experiments/results/objectives/distance``, and the same study with ``--objective
-expected-legal``, ``experiments/results/objectives/expected_legal``). For every run, each
+expected-legal``, ``experiments/results/objectives/expected_legal``, and the seed's objectives on
+half the trajectories, ``--mc-samples 25`` with ``--sampler sobol`` and with plain MC,
+``.../sobol25`` and ``.../mc25``). For every run, each
 sweet-spot rule's pick (``sweet_spot.json``: the rule the run used and the other rules' picks,
 :data:`discus_jax.objectives.SWEET_SPOT_RULES`) is flown again on ``--n`` fresh perturbed
 throws (Table 1's MC ranges) from keys independent of the run's: the figures a coach acts on
@@ -46,7 +48,12 @@ from discus_jax.batch import make_batch_simulator
 from discus_jax.optimization.checkpoint import read_run_config
 from discus_jax.optimization.outputs import read_pareto
 
-RUNS = (ROOT / "experiments/results/objectives/distance", ROOT / "experiments/results/objectives/expected_legal")
+RUNS = tuple(
+    ROOT / "experiments/results/objectives" / name
+    # the seed's objectives and the expected legal distance (n = 50, mc); the seed's objectives on
+    # half the trajectories (n = 25), Sobol' points and plain MC (issue 25: F2 in fewer throws)
+    for name in ("distance", "expected_legal", "sobol25", "mc25")
+)
 OUT = ROOT / "experiments/results/objectives"
 
 
@@ -75,6 +82,8 @@ def study(run: Path, n: int, seed: int) -> dict:
         "objective": cfg.objective,
         "sweet_spot_rule": cfg.sweet_spot,
         "algorithm": cfg.algorithm,
+        "sampler": cfg.sampler,
+        "mc_samples": cfg.mc_samples,
         "pop": cfg.pop,
         "generations": cfg.generations,
         "wall_time_s": meta.get("wall_time_s"),
@@ -109,6 +118,7 @@ def markdown(res: dict) -> str:
         [
             f"`{Path(r['run']).name}`",
             r["objective"],
+            f"{r.get('sampler', 'mc')}, {r.get('mc_samples', 50)}",
             str(r["front_members"]),
             f"{r['front_hv_fresh']:.1f}",
             num(r["front_best_expected_legal_m"]),
@@ -123,6 +133,7 @@ def markdown(res: dict) -> str:
         [
             "run",
             "objective",
+            "F2 sampler, n",
             "front members",
             "front HV, fresh F2",
             "best expected legal on the front [m]",

@@ -110,39 +110,46 @@ def test_every_step_variant_vectorizes_on_aarch64(tmp_path):
     check_variants(report, f"{cc} {' '.join(flags)}")
 
 
-#: the tangent step variants (issue 23; no hysteresis) whose lane loops vectorize: the recording pass, the
-#: forward step and the zmin record (vacuum: gcc folds one of them away); the scan variants loop over the nodes
-TANGENT_VARIANTS = {"tstep_vacuum": 2, **{f"tstep_{g}_{i}": 3 for g in ("u", "n") for i in ("lin", "spl")}}
+#: the tangent kernel's lane loops (issue 23; no hysteresis), each a macro line of kernel.c with the loops gcc
+#: must vectorize on it: a tangent step variant's forward step and zmin record (vacuum: gcc folds one away),
+#: its recording pass (RPASS_VARIANT), and the tangent passes (TPASS_VARIANT: for each direction, the loop over
+#: the lanes in its two versions, with and without the curve's tangent, and the flag's loop that picks one).
+#: The scan variants loop over the nodes (scalar, as their forward steps) and are not listed.
+TANGENT_LOOPS = {
+    "TSTEP": {"tstep_vacuum": 1, **{f"tstep_{g}_{i}": 2 for g in ("u", "n") for i in ("lin", "spl")}},
+    "RPASS": {"rpass_vacuum": 1, **{f"rpass_{g}_{i}": 1 for g in ("u", "n") for i in ("lin", "spl")}},
+    "TPASS": {"tpass_vacuum": 3, "tpass_lin": 3, "tpass_spl": 3},
+}
+#: gcc reports the loop over the directions around a tangent pass's lane loop as missed (an outer loop: its
+#: body, the lane loop, is what vectorizes); nothing else on these lines may be missed
+MISSED_ALLOWED = {"TSTEP": 0, "RPASS": 0, "TPASS": 1}
 
 
 def check_tangent_variants(report: str, what: str) -> None:
-    """Every ``TSTEP_VARIANT`` line's lane loops vectorized (at most one copy of the recording pass, the
-    version gcc keeps for a failed alias check, reported missed), and every loop over the tangent
-    directions (a ``TLOOP`` line) vectorized, none missed."""
+    """Every tangent lane loop vectorized: on each ``TSTEP_VARIANT``, ``RPASS_VARIANT`` and ``TPASS_VARIANT``
+    line of :data:`TANGENT_LOOPS` at least its count of loops vectorized and at most
+    :data:`MISSED_ALLOWED` missed. (Before the record became a restrict parameter of its own pass, gcc kept
+    the recording loop scalar while this test allowed one missed loop per step variant: it did not fail.)"""
     src = build.SOURCE.read_text().splitlines()
-    lines = {m.group(1): n for n, t in enumerate(src, 1) if (m := re.match(r"TSTEP_VARIANT\((tstep_\w+),", t))}
-    assert set(TANGENT_VARIANTS) <= set(lines), (
-        f"kernel.c lacks tangent step variants {set(TANGENT_VARIANTS) - set(lines)}"
-    )
-    tloop = {n for n, t in enumerate(src, 1) if re.search(r"\bTLOOP\b", t) and not t.lstrip().startswith("#define")}
     counts: dict[int, list[int]] = {}
     for m in REPORT.finditer(report):
         c = counts.setdefault(int(m.group(1)), [0, 0])
         c[0 if m.group(2).startswith("optimized") else 1] += 1
     bad = []
-    for name, need in TANGENT_VARIANTS.items():
-        vec, missed = counts.get(lines[name], [0, 0])
-        if vec < need or missed > 1:
-            bad.append(f"{name} (kernel.c:{lines[name]}): {vec} loops vectorized (at least {need}), {missed} not")
-    reported = [n for n in tloop if n in counts]
-    assert reported, f"{what}: gcc reports no loop over the tangent directions"
-    bad += [f"TLOOP kernel.c:{n}: {counts[n][1]} not vectorized" for n in reported if counts[n][1]]
-    assert not bad, f"{what}: tangent loops that do not vectorize:\n  " + "\n  ".join(bad)
+    for kind, need_by_name in TANGENT_LOOPS.items():
+        pat = re.compile(rf"{kind}_VARIANT\((\w+),")
+        lines = {m.group(1): n for n, t in enumerate(src, 1) if (m := pat.match(t))}
+        assert set(need_by_name) <= set(lines), f"kernel.c lacks {kind} variants {set(need_by_name) - set(lines)}"
+        for name, need in need_by_name.items():
+            vec, missed = counts.get(lines[name], [0, 0])
+            if vec < need or missed > MISSED_ALLOWED[kind]:
+                bad.append(f"{name} (kernel.c:{lines[name]}): {vec} loops vectorized (at least {need}), {missed} not")
+    assert not bad, f"{what}: tangent lane loops that do not vectorize:\n  " + "\n  ".join(bad)
 
 
 @pytest.mark.parametrize("march", ["haswell", "skylake-avx512"])
 def test_every_tangent_step_vectorizes_on_x86(march, tmp_path):
-    """The tangent kernel (issue 23) for AVX2 and AVX-512: its lane passes and its direction loops."""
+    """The tangent kernel (issue 23) for AVX2 and AVX-512: its step, recording and tangent lane loops."""
     cc = gcc_for("gcc", "x86_64") or gcc_for("gcc", "i686")
     if cc is None:
         pytest.skip("no gcc for x86 on this machine")

@@ -367,17 +367,19 @@ ALWAYS_INLINE void lookup_rec(const Tab T, int j, int sep, real a, real sgn, rea
         dtda = (real)1 / hh;
     }
     const int cb = (hyst ? (sep ? T.boff : 0) : 0) + 3 * i;
-    const real *v = T.tab + j * T.ts + cb;
+    /* one int offset into the lane tables, as lookup's: a pointer moved by two ints (T.tab + j ts + cb) is no
+     * base-plus-index address gcc can gather from (one reason the recording pass stayed scalar: RPASS_VARIANT) */
+    const real *v = T.tab;
+    const int o = j * T.ts + cb, zo = o + A * 3;
     const real u = (real)1 - t, k = inside * dtda;
-    real sd = (v[3] - v[0]) * k, sl = (v[4] - v[1]) * k, sm = (v[5] - v[2]) * k;
+    real sd = (v[o + 3] - v[o]) * k, sl = (v[o + 4] - v[o + 1]) * k, sm = (v[o + 5] - v[o + 2]) * k;
     real zu = 0, zt = 0;
     if (spline) {
-        const real *z = v + A * 3;
         const real k6 = hh * hh / (real)6;
         const real gu = -((real)3 * u * u - (real)1) * k6, gt = ((real)3 * t * t - (real)1) * k6;
-        sd += (gu * z[0] + gt * z[3]) * k;
-        sl += (gu * z[1] + gt * z[4]) * k;
-        sm += (gu * z[2] + gt * z[5]) * k;
+        sd += (gu * v[zo] + gt * v[zo + 3]) * k;
+        sl += (gu * v[zo + 1] + gt * v[zo + 4]) * k;
+        sm += (gu * v[zo + 2] + gt * v[zo + 5]) * k;
         zu = k6 * (u * u * u - u);
         zt = k6 * (t * t * t - t);
     }
@@ -1061,10 +1063,11 @@ int SUFFIX(discus_grid_cells)(const real *grid, int A) {
  * height (dout [n, 4, nd]); the landed flag and the step count have none.
  *
  * A step is taken twice over (TSTEP_VARIANT): a vector pass over the lanes runs the forward step
- * (step_lane's functions with the record pointer, so the primal values are those of
- * discus_simulate, bit for bit) and records what the tangents need (S_*, D_*), then a pass per
- * lane carries the tangents over that record, each formula a loop over the TDIR directions
- * (which the compiler vectorizes: TLOOP):
+ * with the record pointer (RPASS_VARIANT: step_lane's functions, recording what the tangents need,
+ * S_*, D_*), the lane itself is stepped by step_lane (so the primal values are those of
+ * discus_simulate, bit for bit), then the tangent pass (TPASS_VARIANT) carries the tangents over
+ * that record: for each direction a vector loop over the lanes (tangent_step), as the forward
+ * step's, the tangents held in structure of arrays (TLanes):
  *
  *   stage inputs        dr = dv + c dk,  ds = c dkH,  dm = E dn' + L dw   (dw = dH / I_L + H d(1/I_L))
  *   deriv (D_*)         dW = dr.n + r.dn, de = dr - W dn - n dW, dh = e.de, d alpha = a_W dW + a_h dh,
@@ -1080,25 +1083,48 @@ int SUFFIX(discus_grid_cells)(const real *grid, int A) {
  *   max height          the tangent of the lowest Z taken (S_Z)
  *
  * Hysteresis is not covered (its split fraction's tangent would need the step's tangent): status 3.
+ *
+ * Cost (issue 23, float32, AVX2, Zen 3, 2 threads, load 0.75; the C entry point alone on 2,048 releases,
+ * 3/4 near the sweet spot, with the first 1, 10 and 14 of the design variables' directions): a step with
+ * nd directions costs about 2 + 0.39 nd forward steps (2.4, 5.9 and 7.8 forward trajectories' time): the
+ * recording pass and the repeated forward step about 2, each direction 0.39, 0.48 for the 4 on which the
+ * curve depends (its gathers). A linearized step has about as many multiply-adds as the primal step (which
+ * has atan2, sqrt, divisions and the lookup besides), so forward mode with 14 directions costs at least
+ * about 1 + 14 x 0.4 = 6.6 forward trajectories whatever the layout, and this kernel's 7.8: gradients at
+ * F / 8 for a forward rate F. A reverse (adjoint) pass for the 4 outputs over a stored record (NREC reals
+ * per lane-step, every step kept) would cost about 2 + 4 x (0.4 to 0.6) forward steps: F / 4 at best.
  */
 #ifndef TDIR
 #define TDIR 16
 #endif
-#define TLOOP _Pragma("GCC ivdep") for (int d = 0; d < TDIR; d++)
 
-/* The tangents of one lane (each [3][TDIR] a vector's per direction). */
+/* The tangents of a block's lanes, in structure of arrays as the state is (Lanes): [component]
+ * [direction][lane], so one direction's values of a component over the LANES lanes are contiguous, as
+ * the record's fields are (rec[f * LANES + j]). The tangent pass (TPASS_VARIANT) is then, for each
+ * direction, one loop over the lanes whose body is a whole step's tangent of one lane in one direction
+ * (tangent_step: scalar code, as step_lane's is), and the compiler vectorizes that loop over the lanes,
+ * as it does the forward step's: every record value, constant and tangent a contiguous vector load, the
+ * curves' tangents a gather (their node index is per lane). Directions are independent (each its own
+ * dual number), so the loop over them runs to nd, not TDIR. (Before, issue 23's first version: a scalar
+ * loop over the lanes and the TDIR directions of one lane as the vector, every record value a broadcast
+ * and TDIR directions computed whatever nd: 20 to 40 times the forward cost at 14 directions, Zen 3.) */
+#define TV3(f) real f[3][TDIR][LANES];
 typedef struct {
-    real p[3][TDIR], v[3][TDIR], H[3][TDIR], n[3][TDIR];  /* state */
-    real cp[3][TDIR], cv[3][TDIR], ch[3][TDIR];           /* Kahan compensations */
-    real k1v[3][TDIR], k1h[3][TDIR];                      /* k1: derivative of velocity and H */
-    real p0[3][TDIR], v0[3][TDIR];                        /* position and velocity at the step's start */
-    real im[TDIR], il[TDIR], qs[TDIR], w[TDIR];           /* 1/m, 1/I_L, q S / |v|^2 ... (qs), width */
-    real zmin[TDIR];
-} __attribute__((aligned(64))) TLane;
+    TV3(p) TV3(v) TV3(H) TV3(n) /* state */
+    TV3(cp) TV3(cv) TV3(ch)     /* Kahan compensations */
+    TV3(k1v) TV3(k1h)           /* k1: derivative of velocity and H */
+    TV3(p0) TV3(v0)             /* position and velocity at the step's start */
+    real im[TDIR][LANES], il[TDIR][LANES], qs[TDIR][LANES], w[TDIR][LANES]; /* 1/m, 1/I_L, q S, width */
+    real zmin[TDIR][LANES];
+} __attribute__((aligned(64))) TLanes;
+#undef TV3
+/* TLanes as rows of LANES (every field is [..][LANES]): for clearing one lane. */
+#define TROWS ((int)(sizeof(TLanes) / (sizeof(real) * LANES)))
 
 typedef struct {
-    TLane t[LANES];
-    real zmin0[LANES]; /* the lowest point before the step */
+    TLanes t;
+    int32_t cnz[TDIR][LANES]; /* lane j's curve has a nonzero tangent in direction d (tload_lane) */
+    real zmin0[LANES];        /* the lowest point before the step */
     real *ctab; /* [LANES, ts, TDIR] the curves' tangents */
     real *rec;  /* [NREC, LANES] */
 } TBlock;
@@ -1110,31 +1136,29 @@ typedef struct {
     real *dout;
 } TCtx;
 
-typedef real (*tv3)[TDIR];
-typedef const real (*ctv3)[TDIR];
-
-/* out = E din + L dw (E: the record's matrix at fe, transposed for the inverse rotation; L at fl). */
-ALWAYS_INLINE void rot_t(const real *rec, int j, int fe, int transpose, int fl, ctv3 din, ctv3 dw, tv3 out) {
 #define RR(f) rec[(f) * LANES + j]
-    real e[9], l[9];
-    for (int k = 0; k < 9; k++) {
-        int r = k / 3, c = k % 3;
-        e[k] = transpose ? RR(fe + 3 * c + r) : RR(fe + k);
-        l[k] = RR(fl + k);
-    }
-    TLOOP {
-        const real a0 = din[0][d], a1 = din[1][d], a2 = din[2][d], o0 = dw[0][d], o1 = dw[1][d], o2 = dw[2][d];
-        out[0][d] = (e[0] * a0 + e[1] * a1 + e[2] * a2) + (l[0] * o0 + l[1] * o1 + l[2] * o2);
-        out[1][d] = (e[3] * a0 + e[4] * a1 + e[5] * a2) + (l[3] * o0 + l[4] * o1 + l[5] * o2);
-        out[2][d] = (e[6] * a0 + e[7] * a1 + e[8] * a2) + (l[6] * o0 + l[7] * o1 + l[8] * o2);
+#define TT(f, c) t->f[c][d][j]
+
+/* out = E din + L dw, one direction of lane j (E: the record's matrix at fe, transposed for the
+ * inverse rotation; L at fl). */
+ALWAYS_INLINE void rot_t(const real *rec, int j, int fe, int transpose, int fl, const real din[3], const real dw[3],
+                         real out[3]) {
+    for (int r = 0; r < 3; r++) {
+        const real e0 = transpose ? RR(fe + r) : RR(fe + 3 * r);
+        const real e1 = transpose ? RR(fe + 3 + r) : RR(fe + 3 * r + 1);
+        const real e2 = transpose ? RR(fe + 6 + r) : RR(fe + 3 * r + 2);
+        out[r] = (e0 * din[0] + e1 * din[1] + e2 * din[2]) +
+                 (RR(fl + 3 * r) * dw[0] + RR(fl + 3 * r + 1) * dw[1] + RR(fl + 3 * r + 2) * dw[2]);
     }
 }
 
-/* The tangent of deriv (its record at rec, lane j): of d vel (ov) and d H (oh) from those of r (dr),
- * n (dn) and the constants; of d n (on, with want_n) from those of s (ds) and n. */
-ALWAYS_INLINE void deriv_t(const Ctx *C, const Block *B, const TLane *t, const real *ct, const real *rec, int j,
-                           ctv3 dr, ctv3 ds, ctv3 dn, tv3 ov, tv3 oh, tv3 on, const int aero, const int spline,
-                           const int want_n) {
+/* The tangent of deriv in direction d (its record at rec, lane j): of d vel (ov) and d H (oh) from those
+ * of r (dr), n (dn) and the constants; of d n (on, with want_n) from those of s (ds) and n. The curves'
+ * tangents of lane j at the record's node index: ctab[(j ts + 3 i + k) TDIR + d] (ts: the lane's stride
+ * in the curve, A its nodes). */
+ALWAYS_INLINE void deriv_t(const Block *B, const TLanes *t, const real *ctab, const real *rec, int j, int d, int ts,
+                           int A, const real dr[3], const real ds[3], const real dn[3], real ov[3], real oh[3],
+                           real on[3], const int aero, const int spline, const int want_n, const int curve) {
     if (aero) {
         const real rx = RR(D_R), ry = RR(D_R + 1), rz = RR(D_R + 2);
         const real nx = RR(D_N), ny = RR(D_N + 1), nz = RR(D_N + 2);
@@ -1150,151 +1174,125 @@ ALWAYS_INLINE void deriv_t(const Ctx *C, const Block *B, const TLane *t, const r
         const real qv2 = RR(D_QV2), kd = RR(D_KD), kl = RR(D_KL), km = RR(D_KM);
         const real qs = B->qs[j], w = B->w[j], im = B->inv_m[j];
         const real sp2 = speed * speed, qsp2 = (real)2 * qs * speed, qw = qv2 * w;
-        const real *c0 = ct + (size_t)(int)RR(D_CI) * TDIR;
-        const real *z0 = c0 + (size_t)(3 * C->A) * TDIR;
-        TLOOP {
-            const real drx = dr[0][d], dry = dr[1][d], drz = dr[2][d];
-            const real dnx = dn[0][d], dny = dn[1][d], dnz = dn[2][d];
-            const real dwn = (drx * nx + dry * ny + drz * nz) + (rx * dnx + ry * dny + rz * dnz);
-            const real dex = drx - dnx * wn - nx * dwn, dey = dry - dny * wn - ny * dwn, dez = drz - dnz * wn - nz * dwn;
-            const real dhp = ex * dex + ey * dey + ez * dez;
-            const real dal = awn * dwn + ahp * dhp;
-            real gd = wu * c0[0 * TDIR + d] + wt * c0[3 * TDIR + d];
-            real gl = wu * c0[1 * TDIR + d] + wt * c0[4 * TDIR + d];
-            real gm = wu * c0[2 * TDIR + d] + wt * c0[5 * TDIR + d];
-            if (spline) {
-                gd += zu * z0[0 * TDIR + d] + zt * z0[3 * TDIR + d];
-                gl += zu * z0[1 * TDIR + d] + zt * z0[4 * TDIR + d];
-                gm += zu * z0[2 * TDIR + d] + zt * z0[5 * TDIR + d];
-            }
-            const real dcd = sd * dal + gd, dcl = sl * dal + sgn * gl, dcm = sm * dal + sgn * gm;
-            const real dsp = rhx * drx + rhy * dry + rhz * drz;
-            const real dqs = t->qs[d], dw = t->w[d], dim = t->im[d];
-            const real dux = (dex - ex * dhp) * ih, duy = (dey - ey * dhp) * ih, duz = (dez - ez * dhp) * ih;
-            const real dsin = (dwn - sin_a * dsp) * isp, dcos = (dhp - cos_a * dsp) * isp;
-            const real dqv2 = dqs * sp2 + qsp2 * dsp;
-            const real dkd = -((dqs * cd + qs * dcd) * speed + qs * cd * dsp);
-            const real dkl = dqv2 * cl + qv2 * dcl;
-            const real dkm = (dqv2 * w + qv2 * dw) * cm + qw * dcm;
-            const real dlx = dux * sin_a + ex * dsin - dcos * nx - cos_a * dnx;
-            const real dly = duy * sin_a + ey * dsin - dcos * ny - cos_a * dny;
-            const real dlz = duz * sin_a + ez * dsin - dcos * nz - cos_a * dnz;
-            const real dfx = drx * kd + rx * dkd + dlx * kl + ulx * dkl;
-            const real dfy = dry * kd + ry * dkd + dly * kl + uly * dkl;
-            const real dfz = drz * kd + rz * dkd + dlz * kl + ulz * dkl;
-            ov[0][d] = dfx * im + fx * dim;
-            ov[1][d] = dfy * im + fy * dim;
-            ov[2][d] = dfz * im + fz * dim;
-            const real dnex = (dny * ez - dnz * ey) + (ny * duz - nz * duy);
-            const real dney = (dnz * ex - dnx * ez) + (nz * dux - nx * duz);
-            const real dnez = (dnx * ey - dny * ex) + (nx * duy - ny * dux);
-            oh[0][d] = dnex * km + nex * dkm;
-            oh[1][d] = dney * km + ney * dkm;
-            oh[2][d] = dnez * km + nez * dkm;
+        const int c0 = (j * ts + (int)RR(D_CI)) * TDIR + d, z0 = c0 + 3 * A * TDIR; /* 32-bit: gathers of 8 */
+        const real drx = dr[0], dry = dr[1], drz = dr[2];
+        const real dnx = dn[0], dny = dn[1], dnz = dn[2];
+        const real dwn = (drx * nx + dry * ny + drz * nz) + (rx * dnx + ry * dny + rz * dnz);
+        const real dex = drx - dnx * wn - nx * dwn, dey = dry - dny * wn - ny * dwn, dez = drz - dnz * wn - nz * dwn;
+        const real dhp = ex * dex + ey * dey + ez * dez;
+        const real dal = awn * dwn + ahp * dhp;
+        /* the curve's own tangent (gathers); without ``curve`` (a direction no lane's curve depends on: 10 of
+         * the 14 design variables) +0, the value the gathers of zeros give (nonnegative weights, and the
+         * spline's -0 terms added to +0), so the result is the same bits */
+        real gd = 0, gl = 0, gm = 0;
+        if (curve) {
+            gd = wu * ctab[c0 + 0 * TDIR] + wt * ctab[c0 + 3 * TDIR];
+            gl = wu * ctab[c0 + 1 * TDIR] + wt * ctab[c0 + 4 * TDIR];
+            gm = wu * ctab[c0 + 2 * TDIR] + wt * ctab[c0 + 5 * TDIR];
         }
+        if (spline && curve) {
+            gd += zu * ctab[z0 + 0 * TDIR] + zt * ctab[z0 + 3 * TDIR];
+            gl += zu * ctab[z0 + 1 * TDIR] + zt * ctab[z0 + 4 * TDIR];
+            gm += zu * ctab[z0 + 2 * TDIR] + zt * ctab[z0 + 5 * TDIR];
+        }
+        const real dcd = sd * dal + gd, dcl = sl * dal + sgn * gl, dcm = sm * dal + sgn * gm;
+        const real dsp = rhx * drx + rhy * dry + rhz * drz;
+        const real dqs = t->qs[d][j], dw = t->w[d][j], dim = t->im[d][j];
+        const real dux = (dex - ex * dhp) * ih, duy = (dey - ey * dhp) * ih, duz = (dez - ez * dhp) * ih;
+        const real dsin = (dwn - sin_a * dsp) * isp, dcos = (dhp - cos_a * dsp) * isp;
+        const real dqv2 = dqs * sp2 + qsp2 * dsp;
+        const real dkd = -((dqs * cd + qs * dcd) * speed + qs * cd * dsp);
+        const real dkl = dqv2 * cl + qv2 * dcl;
+        const real dkm = (dqv2 * w + qv2 * dw) * cm + qw * dcm;
+        const real dlx = dux * sin_a + ex * dsin - dcos * nx - cos_a * dnx;
+        const real dly = duy * sin_a + ey * dsin - dcos * ny - cos_a * dny;
+        const real dlz = duz * sin_a + ez * dsin - dcos * nz - cos_a * dnz;
+        const real dfx = drx * kd + rx * dkd + dlx * kl + ulx * dkl;
+        const real dfy = dry * kd + ry * dkd + dly * kl + uly * dkl;
+        const real dfz = drz * kd + rz * dkd + dlz * kl + ulz * dkl;
+        ov[0] = dfx * im + fx * dim;
+        ov[1] = dfy * im + fy * dim;
+        ov[2] = dfz * im + fz * dim;
+        const real dnex = (dny * ez - dnz * ey) + (ny * duz - nz * duy);
+        const real dney = (dnz * ex - dnx * ez) + (nz * dux - nx * duz);
+        const real dnez = (dnx * ey - dny * ex) + (nx * duy - ny * dux);
+        oh[0] = dnex * km + nex * dkm;
+        oh[1] = dney * km + ney * dkm;
+        oh[2] = dnez * km + nez * dkm;
     } else {
-        TLOOP {
-            ov[0][d] = ov[1][d] = ov[2][d] = 0;
-            oh[0][d] = oh[1][d] = oh[2][d] = 0;
-        }
+        ov[0] = ov[1] = ov[2] = 0;
+        oh[0] = oh[1] = oh[2] = 0;
     }
     if (want_n) {
         const real sx = RR(D_S), sy = RR(D_S + 1), sz = RR(D_S + 2);
         const real nx = RR(D_N), ny = RR(D_N + 1), nz = RR(D_N + 2);
         const real snx = RR(D_SN), sny = RR(D_SN + 1), snz = RR(D_SN + 2);
         const real il = B->inv_il[j];
-        TLOOP {
-            const real dsx = ds[0][d], dsy = ds[1][d], dsz = ds[2][d];
-            const real dnx = dn[0][d], dny = dn[1][d], dnz = dn[2][d];
-            const real dil = t->il[d];
-            on[0][d] = ((dsy * nz - dsz * ny) + (sy * dnz - sz * dny)) * il + snx * dil;
-            on[1][d] = ((dsz * nx - dsx * nz) + (sz * dnx - sx * dnz)) * il + sny * dil;
-            on[2][d] = ((dsx * ny - dsy * nx) + (sx * dny - sy * dnx)) * il + snz * dil;
-        }
+        const real dsx = ds[0], dsy = ds[1], dsz = ds[2];
+        const real dnx = dn[0], dny = dn[1], dnz = dn[2];
+        const real dil = t->il[d][j];
+        on[0] = ((dsy * nz - dsz * ny) + (sy * dnz - sz * dny)) * il + snx * dil;
+        on[1] = ((dsz * nx - dsx * nz) + (sz * dnx - sx * dnz)) * il + sny * dil;
+        on[2] = ((dsx * ny - dsy * nx) + (sx * dny - sy * dnx)) * il + snz * dil;
     }
 }
 
-/* One step's tangents of lane j from its record (pass 2; advance_lane's stages). */
-ALWAYS_INLINE void tangent_lane(const Ctx *C, const Block *B, TBlock *TB, int j, const real *rec, const int aero,
-                                const int spline) {
-    TLane *t = &TB->t[j];
+/* One step's tangent of lane j in direction d from its record (advance_lane's stages): the body of the
+ * tangent pass's loop over the lanes. Branch-free (the zmin update a select), so a parked lane (h = 0,
+ * tangents cleared) computes along and keeps zero. */
+ALWAYS_INLINE void tangent_step(const Block *B, TLanes *t, const real *ctab, const real *rec, int j, int d, int ts,
+                                int A, const int aero, const int spline, const int curve) {
     const real h = B->h[j], hh = (real)0.5 * h, h6 = h / (real)6;
-    const real il = B->inv_il[j];
-    const real *ct = TB->ctab + (size_t)j * (size_t)C->ts * TDIR;
+    const real il = B->inv_il[j], dil = t->il[d][j];
     const real Hx = RR(S_H), Hy = RR(S_H + 1), Hz = RR(S_H + 2);
-    real dw[3][TDIR] __attribute__((aligned(64)));
-    real dr2[3][TDIR] __attribute__((aligned(64))), dr3[3][TDIR] __attribute__((aligned(64)));
-    real dr4[3][TDIR] __attribute__((aligned(64))), ds[3][TDIR] __attribute__((aligned(64)));
-    real dm[3][TDIR] __attribute__((aligned(64))), dnr[3][TDIR] __attribute__((aligned(64)));
-    real k2v[3][TDIR] __attribute__((aligned(64))), k2h[3][TDIR] __attribute__((aligned(64)));
-    real k2n[3][TDIR] __attribute__((aligned(64))), k3v[3][TDIR] __attribute__((aligned(64)));
-    real k3h[3][TDIR] __attribute__((aligned(64))), k3n[3][TDIR] __attribute__((aligned(64)));
-    real k4v[3][TDIR] __attribute__((aligned(64))), k4h[3][TDIR] __attribute__((aligned(64)));
-    real k4n[3][TDIR] __attribute__((aligned(64)));
-    memcpy(t->p0, t->p, sizeof t->p);
-    memcpy(t->v0, t->v, sizeof t->v);
-    TLOOP {
-        dw[0][d] = t->H[0][d] * il + Hx * t->il[d];
-        dw[1][d] = t->H[1][d] * il + Hy * t->il[d];
-        dw[2][d] = t->H[2][d] * il + Hz * t->il[d];
+    real v[3], H[3], n[3], k1v[3], k1h[3];
+    for (int c = 0; c < 3; c++) {
+        v[c] = TT(v, c), H[c] = TT(H, c), n[c] = TT(n, c), k1v[c] = TT(k1v, c), k1h[c] = TT(k1h, c);
+        TT(p0, c) = TT(p, c), TT(v0, c) = v[c];
     }
+    const real dw[3] = {H[0] * il + Hx * dil, H[1] * il + Hy * dil, H[2] * il + Hz * dil};
+    real dr2[3], dr3[3], dr4[3], ds[3], dm[3], dnr[3];
+    real k2v[3], k2h[3], k2n[3], k3v[3], k3h[3], k3n[3], k4v[3], k4h[3], k4n[3];
     /* k2 at y + h/2 k1 */
-    TLOOP {
-        for (int c = 0; c < 3; c++) {
-            dr2[c][d] = t->v[c][d] + hh * t->k1v[c][d];
-            ds[c][d] = hh * t->k1h[c][d];
-        }
-    }
-    rot_t(rec, j, S_RH, 0, S_L + 0, (ctv3)t->n, (ctv3)dw, dm);
-    deriv_t(C, B, t, ct, rec + S_DER(0) * LANES, j, (ctv3)dr2, (ctv3)ds, (ctv3)dm, k2v, k2h, dnr, aero, spline, 1);
-    rot_t(rec, j, S_RH, 1, S_L + 9, (ctv3)dnr, (ctv3)dw, k2n);
+    for (int c = 0; c < 3; c++) dr2[c] = v[c] + hh * k1v[c], ds[c] = hh * k1h[c];
+    rot_t(rec, j, S_RH, 0, S_L + 0, n, dw, dm);
+    deriv_t(B, t, ctab, rec + S_DER(0) * LANES, j, d, ts, A, dr2, ds, dm, k2v, k2h, dnr, aero, spline, 1, curve);
+    rot_t(rec, j, S_RH, 1, S_L + 9, dnr, dw, k2n);
     /* k3 at y + h/2 k2 */
-    TLOOP {
-        for (int c = 0; c < 3; c++) {
-            dr3[c][d] = t->v[c][d] + hh * k2v[c][d];
-            ds[c][d] = hh * k2h[c][d];
-            dnr[c][d] = t->n[c][d] + hh * k2n[c][d];
-        }
-    }
-    rot_t(rec, j, S_RH, 0, S_L + 18, (ctv3)dnr, (ctv3)dw, dm);
-    deriv_t(C, B, t, ct, rec + S_DER(1) * LANES, j, (ctv3)dr3, (ctv3)ds, (ctv3)dm, k3v, k3h, dnr, aero, spline, 1);
-    rot_t(rec, j, S_RH, 1, S_L + 27, (ctv3)dnr, (ctv3)dw, k3n);
+    for (int c = 0; c < 3; c++) dr3[c] = v[c] + hh * k2v[c], ds[c] = hh * k2h[c], dnr[c] = n[c] + hh * k2n[c];
+    rot_t(rec, j, S_RH, 0, S_L + 18, dnr, dw, dm);
+    deriv_t(B, t, ctab, rec + S_DER(1) * LANES, j, d, ts, A, dr3, ds, dm, k3v, k3h, dnr, aero, spline, 1, curve);
+    rot_t(rec, j, S_RH, 1, S_L + 27, dnr, dw, k3n);
     /* k4 at y + h k3 */
-    TLOOP {
-        for (int c = 0; c < 3; c++) {
-            dr4[c][d] = t->v[c][d] + h * k3v[c][d];
-            ds[c][d] = h * k3h[c][d];
-            dnr[c][d] = t->n[c][d] + h * k3n[c][d];
-        }
-    }
-    rot_t(rec, j, S_RF, 0, S_L + 36, (ctv3)dnr, (ctv3)dw, dm);
-    deriv_t(C, B, t, ct, rec + S_DER(2) * LANES, j, (ctv3)dr4, (ctv3)ds, (ctv3)dm, k4v, k4h, dnr, aero, spline, 1);
-    rot_t(rec, j, S_RF, 1, S_L + 45, (ctv3)dnr, (ctv3)dw, k4n);
+    for (int c = 0; c < 3; c++) dr4[c] = v[c] + h * k3v[c], ds[c] = h * k3h[c], dnr[c] = n[c] + h * k3n[c];
+    rot_t(rec, j, S_RF, 0, S_L + 36, dnr, dw, dm);
+    deriv_t(B, t, ctab, rec + S_DER(2) * LANES, j, d, ts, A, dr4, ds, dm, k4v, k4h, dnr, aero, spline, 1, curve);
+    rot_t(rec, j, S_RF, 1, S_L + 45, dnr, dw, k4n);
     /* the increments, Kahan-compensated as the state's; m -> n */
-#define TKAHAN(Y, CMP, K1, K2, K3, K4)                                       \
-    do {                                                                     \
-        const real inc_ = h6 * ((K1) + (real)2 * ((K2) + (K3)) + (K4));      \
-        const real a_ = inc_ - t->CMP[c][d];                                 \
-        const real s_ = t->Y[c][d] + a_;                                     \
-        t->CMP[c][d] = (s_ - t->Y[c][d]) - a_;                               \
-        t->Y[c][d] = s_;                                                     \
+    real p1[3], v1[3], H1[3], n1[3], k1v1[3], k1h1[3];
+#define TKAHAN(Y, CMP, OUT, K1, K2, K3, K4)                              \
+    do {                                                                 \
+        const real inc_ = h6 * ((K1) + (real)2 * ((K2) + (K3)) + (K4));  \
+        const real y_ = TT(Y, c), a_ = inc_ - TT(CMP, c);                \
+        const real s_ = y_ + a_;                                         \
+        TT(CMP, c) = (s_ - y_) - a_;                                     \
+        TT(Y, c) = s_;                                                   \
+        OUT[c] = s_;                                                     \
     } while (0)
-    TLOOP {
-        for (int c = 0; c < 3; c++) {
-            TKAHAN(p, cp, t->v[c][d], dr2[c][d], dr3[c][d], dr4[c][d]);
-            TKAHAN(v, cv, t->k1v[c][d], k2v[c][d], k3v[c][d], k4v[c][d]);
-            TKAHAN(H, ch, t->k1h[c][d], k2h[c][d], k3h[c][d], k4h[c][d]);
-            dnr[c][d] = t->n[c][d] + h6 * ((real)2 * (k2n[c][d] + k3n[c][d]) + k4n[c][d]);
-        }
+    for (int c = 0; c < 3; c++) {
+        TKAHAN(p, cp, p1, v[c], dr2[c], dr3[c], dr4[c]);
+        TKAHAN(v, cv, v1, k1v[c], k2v[c], k3v[c], k4v[c]);
+        TKAHAN(H, ch, H1, k1h[c], k2h[c], k3h[c], k4h[c]);
+        dnr[c] = n[c] + h6 * ((real)2 * (k2n[c] + k3n[c]) + k4n[c]);
     }
 #undef TKAHAN
-    rot_t(rec, j, S_RF, 0, S_L + 54, (ctv3)dnr, (ctv3)dw, t->n);
+    rot_t(rec, j, S_RF, 0, S_L + 54, dnr, dw, n1);
     /* the end derivative (the next k1) */
-    deriv_t(C, B, t, ct, rec + S_DER(3) * LANES, j, (ctv3)t->v, (ctv3)t->H, (ctv3)t->n, t->k1v, t->k1h, NULL, aero,
-            spline, 0);
-    /* the lowest point */
-    const int zf = (int)RR(S_Z);
-    if (zf) TLOOP t->zmin[d] = zf == 2 ? (real)0 : t->p[2][d];
+    deriv_t(B, t, ctab, rec + S_DER(3) * LANES, j, d, ts, A, v1, H1, n1, k1v1, k1h1, NULL, aero, spline, 0, curve);
+    for (int c = 0; c < 3; c++) TT(n, c) = n1[c], TT(k1v, c) = k1v1[c], TT(k1h, c) = k1h1[c];
+    /* the lowest point (S_Z: 0 kept, 1 took z, 2 took the ground) */
+    const real zf = RR(S_Z), zm = t->zmin[d][j];
+    t->zmin[d][j] = zf == (real)0 ? zm : (zf == (real)2 ? (real)0 : p1[2]);
 }
 
 /* The record of lane j's next step (S_*, D_*): the step taken once more on a copy of the lane, with the
@@ -1317,48 +1315,84 @@ ALWAYS_INLINE void record_zmin(const Block *B, const real *zmin0, int j, real *r
     RW(S_Z, zmin0[j] < zc ? (real)0 : (z1 >= (real)0 ? (real)2 : (real)1));
 }
 
-/* The tangent pass of a step: the tangents of each live lane over its record (tangent_lane), one lane at a
- * time; its loops over the TDIR directions (TLOOP) are the vector loops (tests/test_native_build.py checks
- * that every one vectorizes), the loop over the lanes is not (it holds them). */
+/* The tangent pass of a step: for each of the nd directions, the lanes' tangents over their records
+ * (tangent_step), a loop over the lanes that the compiler vectorizes (tests/test_native_build.py checks gcc's
+ * report on the TPASS_VARIANT lines for AVX2 and AVX-512); all lanes, parked ones included (branch-free, as
+ * the forward step's lane loops). The loop over the directions is outside it, scalar. */
 #define TPASS_VARIANT(NAME, AERO, SPLINE)                                                                         \
-    __attribute__((noinline)) static void NAME(const Ctx *restrict C, const Block *restrict B, TBlock *restrict TB) { \
-        NO_VECTORIZE for (int j = 0; j < LANES; j++) if (B->idx[j] >= 0) tangent_lane(C, B, TB, j, TB->rec, AERO, SPLINE); \
+    __attribute__((noinline)) static void NAME(const Block *restrict B, TLanes *restrict t, const real *restrict ctab, \
+                                               const real *restrict rec, const int32_t (*restrict cnz)[LANES],       \
+                                               const int nd, const int ts, const int A) {                            \
+        for (int d = 0; d < nd; d++) {                                                                             \
+            int curve = 0;                                                                                         \
+            for (int j = 0; j < LANES; j++) curve |= cnz[d][j];                                                    \
+            if (curve)                                                                                             \
+                for (int j = 0; j < LANES; j++) tangent_step(B, t, ctab, rec, j, d, ts, A, AERO, SPLINE, 1);       \
+            else                                                                                                   \
+                for (int j = 0; j < LANES; j++) tangent_step(B, t, ctab, rec, j, d, ts, A, AERO, SPLINE, 0);       \
+        }                                                                                                          \
     }
 TPASS_VARIANT(tpass_vacuum, 0, 0)
 TPASS_VARIANT(tpass_lin, 1, 0)
 TPASS_VARIANT(tpass_spl, 1, 1)
 #undef TPASS_VARIANT
 
-/* The tangent step variants (no hysteresis): the recording vector pass over the lanes (record_lane), the
- * forward step itself (step_lane, as STEP_VARIANT takes it), the zmin record, then the tangent pass (TPASS). */
-#define TSTEP_VARIANT(NAME, AERO, GRID, SPLINE, TPASS)                                                            \
-    static void NAME(const Ctx *restrict C, Block *restrict B, TBlock *restrict TB, const real *restrict tab,     \
-                     const real *restrict grid, const real *restrict gpad, const int32_t *restrict cbase) {       \
-        real *restrict rec = (real *)__builtin_assume_aligned(TB->rec, 64);                                       \
+/* The recording pass of a step: record_lane over the lanes, a vector loop. Its own function, so that the
+ * record is a restrict parameter known not to be NULL (advance_lane's ``rec ? rec + k : NULL`` then folds to
+ * one base plus constant offsets): as a restrict local of the step (issue 23's first version) gcc wanted
+ * hundreds of run-time alias checks and, with lookup_rec's two-int pointer arithmetic, no gather either, and
+ * kept this loop scalar (the pass cost about 8 forward steps per step, Zen 3). tests/test_native_build.py
+ * checks the RPASS_VARIANT lines. */
+#define RPASS_VARIANT(NAME, AERO, GRID, SPLINE)                                                                   \
+    __attribute__((noinline)) static void NAME(const Ctx *restrict C, const Block *restrict B, real *restrict rec, \
+                                               const real *restrict tab, const real *restrict grid,                \
+                                               const real *restrict gpad, const int32_t *restrict cbase) {         \
+        if (!rec) __builtin_unreachable(); /* so that ``rec ? rec + k : NULL`` in advance_lane folds */           \
         Tab T = tab_view(C, B);                                                                                   \
         T.tab = tab, T.grid = grid, T.gpad = gpad, T.cbase = cbase;                                               \
         for (int j = 0; j < LANES; j++) record_lane(C, B, T, j, rec, AERO, GRID, SPLINE);                         \
+    }
+RPASS_VARIANT(rpass_vacuum, 0, GRID_UNIFORM, 0)
+RPASS_VARIANT(rpass_u_lin, 1, GRID_UNIFORM, 0)
+RPASS_VARIANT(rpass_u_spl, 1, GRID_UNIFORM, 1)
+RPASS_VARIANT(rpass_n_lin, 1, GRID_CELLS, 0)
+RPASS_VARIANT(rpass_n_spl, 1, GRID_CELLS, 1)
+RPASS_VARIANT(rpass_scan_lin, 1, GRID_SCAN, 0)
+RPASS_VARIANT(rpass_scan_spl, 1, GRID_SCAN, 1)
+#undef RPASS_VARIANT
+
+/* The tangent step variants (no hysteresis): the recording pass (RPASS), the forward step itself (step_lane,
+ * as STEP_VARIANT takes it), the zmin record, then the tangent pass (TPASS). */
+#define TSTEP_VARIANT(NAME, AERO, GRID, SPLINE, RPASS, TPASS)                                                     \
+    static void NAME(const Ctx *restrict C, Block *restrict B, TBlock *restrict TB, const real *restrict tab,     \
+                     const real *restrict grid, const real *restrict gpad, const int32_t *restrict cbase,         \
+                     const int nd) {                                                                              \
+        real *restrict rec = (real *)__builtin_assume_aligned(TB->rec, 64);                                       \
+        Tab T = tab_view(C, B);                                                                                   \
+        T.tab = tab, T.grid = grid, T.gpad = gpad, T.cbase = cbase;                                               \
+        RPASS(C, B, rec, tab, grid, gpad, cbase);                                                                 \
         memcpy(TB->zmin0, B->zmin, sizeof B->zmin);                                                               \
         memcpy(B->s0.px, B->s.px, sizeof B->s.px), memcpy(B->s0.py, B->s.py, sizeof B->s.py);                     \
         memcpy(B->s0.pz, B->s.pz, sizeof B->s.pz), memcpy(B->s0.vx, B->s.vx, sizeof B->s.vx);                     \
         memcpy(B->s0.vy, B->s.vy, sizeof B->s.vy), memcpy(B->s0.vz, B->s.vz, sizeof B->s.vz);                     \
         for (int j = 0; j < LANES; j++) step_lane(C, B, T, j, AERO, GRID, SPLINE, 0);                             \
         for (int j = 0; j < LANES; j++) record_zmin(B, TB->zmin0, j, rec);                                        \
-        TPASS(C, B, TB);                                                                                          \
+        TPASS(B, &TB->t, TB->ctab, rec, (const int32_t (*)[LANES])TB->cnz, nd, C->ts, C->A);                      \
     }
-/* the seven tangent step variants (tests/test_native_build.py checks that the recording passes of the
- * first five vectorize; the scan ones loop over the nodes, scalar as their forward steps) */
-TSTEP_VARIANT(tstep_vacuum, 0, GRID_UNIFORM, 0, tpass_vacuum)
-TSTEP_VARIANT(tstep_u_lin, 1, GRID_UNIFORM, 0, tpass_lin)
-TSTEP_VARIANT(tstep_u_spl, 1, GRID_UNIFORM, 1, tpass_spl)
-TSTEP_VARIANT(tstep_n_lin, 1, GRID_CELLS, 0, tpass_lin)
-TSTEP_VARIANT(tstep_n_spl, 1, GRID_CELLS, 1, tpass_spl)
-TSTEP_VARIANT(tstep_scan_lin, 1, GRID_SCAN, 0, tpass_lin)
-TSTEP_VARIANT(tstep_scan_spl, 1, GRID_SCAN, 1, tpass_spl)
+/* the seven tangent step variants (tests/test_native_build.py checks that the lane loops of the first five
+ * vectorize, their recording and tangent passes included; the scan ones loop over the nodes, scalar as their
+ * forward steps) */
+TSTEP_VARIANT(tstep_vacuum, 0, GRID_UNIFORM, 0, rpass_vacuum, tpass_vacuum)
+TSTEP_VARIANT(tstep_u_lin, 1, GRID_UNIFORM, 0, rpass_u_lin, tpass_lin)
+TSTEP_VARIANT(tstep_u_spl, 1, GRID_UNIFORM, 1, rpass_u_spl, tpass_spl)
+TSTEP_VARIANT(tstep_n_lin, 1, GRID_CELLS, 0, rpass_n_lin, tpass_lin)
+TSTEP_VARIANT(tstep_n_spl, 1, GRID_CELLS, 1, rpass_n_spl, tpass_spl)
+TSTEP_VARIANT(tstep_scan_lin, 1, GRID_SCAN, 0, rpass_scan_lin, tpass_lin)
+TSTEP_VARIANT(tstep_scan_spl, 1, GRID_SCAN, 1, rpass_scan_spl, tpass_spl)
 #undef TSTEP_VARIANT
 
 typedef void (*tstep_fn)(const Ctx *restrict, Block *restrict, TBlock *restrict, const real *restrict,
-                         const real *restrict, const real *restrict, const int32_t *restrict);
+                         const real *restrict, const real *restrict, const int32_t *restrict, int);
 
 static tstep_fn pick_tstep(const Ctx *C) {
     static const tstep_fn table[3][2] = {
@@ -1368,34 +1402,44 @@ static tstep_fn pick_tstep(const Ctx *C) {
     return table[grid][C->spline ? 1 : 0];
 }
 
+/* Clear lane j's tangents (a parked lane: it computes along with zeros). */
+static void tclear_lane(TLanes *t, int j) {
+    real (*row)[LANES] = (real (*)[LANES])t;
+    for (int k = 0; k < TROWS; k++) row[k][j] = 0;
+}
+
 /* load_lane and the tangents' seeds (zero past nd); the release derivative's tangent (the first k1). */
 static void tload_lane(const TCtx *X, Block *B, TBlock *TB, int j, int64_t i) {
     const Ctx *C = &X->c;
     const int nd = X->nd, ts = C->ts;
     load_lane(C, B, j, i, i);
-    TLane *t = &TB->t[j];
-    memset(t, 0, sizeof *t);
+    TLanes *t = &TB->t;
+    tclear_lane(t, j);
     const real *dy = X->dy0 + (size_t)i * 12 * nd, *dp = X->dprm + (size_t)i * NPRM * nd;
     for (int c = 0; c < 3; c++)
         for (int d = 0; d < nd; d++) {
-            t->p[c][d] = dy[(0 + c) * nd + d];
-            t->v[c][d] = dy[(3 + c) * nd + d];
-            t->H[c][d] = dy[(6 + c) * nd + d];
-            t->n[c][d] = dy[(9 + c) * nd + d];
+            TT(p, c) = dy[(0 + c) * nd + d];
+            TT(v, c) = dy[(3 + c) * nd + d];
+            TT(H, c) = dy[(6 + c) * nd + d];
+            TT(n, c) = dy[(9 + c) * nd + d];
         }
     const real im = B->inv_m[j], il = B->inv_il[j], half_w = (real)0.5 * B->w[j];
     for (int d = 0; d < nd; d++) {
-        t->im[d] = -im * im * dp[P_MASS * nd + d];
-        t->il[d] = -il * il * dp[P_IL * nd + d];
-        t->w[d] = dp[P_W * nd + d];
-        t->qs[d] = (real)0.5 * C->rho * (real)3.141592653589793 * half_w * dp[P_W * nd + d];
-        t->zmin[d] = B->s.pz[j] < (real)0 ? t->p[2][d] : (real)0;
+        t->im[d][j] = -im * im * dp[P_MASS * nd + d];
+        t->il[d][j] = -il * il * dp[P_IL * nd + d];
+        t->w[d][j] = dp[P_W * nd + d];
+        t->qs[d][j] = (real)0.5 * C->rho * (real)3.141592653589793 * half_w * dp[P_W * nd + d];
+        t->zmin[d][j] = B->s.pz[j] < (real)0 ? TT(p, 2) : (real)0;
     }
     real *ctj = TB->ctab + (size_t)j * (size_t)ts * TDIR;
     const real *dc = X->dcurves + (size_t)i * (size_t)ts * nd;
     memset(ctj, 0, sizeof(real) * (size_t)ts * TDIR);
+    for (int d = 0; d < TDIR; d++) TB->cnz[d][j] = 0;
     for (int k = 0; k < ts; k++)
-        for (int d = 0; d < nd; d++) ctj[(size_t)k * TDIR + d] = dc[(size_t)k * nd + d];
+        for (int d = 0; d < nd; d++) {
+            ctj[(size_t)k * TDIR + d] = dc[(size_t)k * nd + d];
+            TB->cnz[d][j] |= dc[(size_t)k * nd + d] != (real)0;
+        }
     /* the release derivative, recorded in the end derivative's place (free between steps) */
     real *rec = TB->rec;
     const real *y = C->y0 + i * 12;
@@ -1404,8 +1448,14 @@ static void tload_lane(const TCtx *X, Block *B, TBlock *TB, int j, int64_t i) {
     const Tab T = tab_view(C, B);
     deriv(C, B, T, j, y[3], y[4], y[5], y[6], y[7], y[8], y[9], y[10], y[11], &sep, 1, dv, dh, dn, &alpha,
           rec + S_DER(3) * LANES, C->aero, C->uniform ? GRID_UNIFORM : GRID_SCAN, C->spline, 0);
-    deriv_t(C, B, t, ctj, rec + S_DER(3) * LANES, j, (ctv3)t->v, (ctv3)t->H, (ctv3)t->n, t->k1v, t->k1h, NULL,
-            C->aero, C->spline, 0);
+    for (int d = 0; d < nd; d++) {
+        const real v0[3] = {TT(v, 0), TT(v, 1), TT(v, 2)}, H0[3] = {TT(H, 0), TT(H, 1), TT(H, 2)};
+        const real n0[3] = {TT(n, 0), TT(n, 1), TT(n, 2)};
+        real kv[3], kh[3];
+        deriv_t(B, t, TB->ctab, rec + S_DER(3) * LANES, j, d, ts, C->A, v0, H0, n0, kv, kh, NULL, C->aero, C->spline, 0,
+                1);
+        for (int c = 0; c < 3; c++) TT(k1v, c) = kv[c], TT(k1h, c) = kh[c];
+    }
 }
 
 /* finish_lane and the outputs' tangents: x, y, t and max height (the contact's root implicit). */
@@ -1414,7 +1464,7 @@ static void tfinish_lane(const TCtx *X, const Block *B, const TBlock *TB, int j)
     finish_lane(C, B, j);
     const int nd = X->nd;
     const int64_t i = B->idx[j];
-    const TLane *t = &TB->t[j];
+    const TLanes *t = &TB->t;
     const real h = B->h[j];
     const Lanes *S = &B->s, *S0 = &B->s0;
     real *o = X->dout + (size_t)i * 4 * nd;
@@ -1430,20 +1480,20 @@ static void tfinish_lane(const TCtx *X, const Block *B, const TBlock *TB, int j)
         const real xs = g00 * S0->px[j] + g10 * (h * S0->vx[j]) + g01 * S->px[j] + g11 * (h * S->vx[j]);
         const real ys = g00 * S0->py[j] + g10 * (h * S0->vy[j]) + g01 * S->py[j] + g11 * (h * S->vy[j]);
         for (int d = 0; d < nd; d++) {
-            const real zt = b00 * t->p0[2][d] + b10 * h * t->v0[2][d] + b01 * t->p[2][d] + b11 * h * t->v[2][d];
+            const real zt = b00 * TT(p0, 2) + b10 * h * TT(v0, 2) + b01 * TT(p, 2) + b11 * h * TT(v, 2);
             const real dsd = -ins * zt / dz;
-            o[0 * nd + d] = b00 * t->p0[0][d] + b10 * h * t->v0[0][d] + b01 * t->p[0][d] + b11 * h * t->v[0][d] + xs * dsd;
-            o[1 * nd + d] = b00 * t->p0[1][d] + b10 * h * t->v0[1][d] + b01 * t->p[1][d] + b11 * h * t->v[1][d] + ys * dsd;
+            o[0 * nd + d] = b00 * TT(p0, 0) + b10 * h * TT(v0, 0) + b01 * TT(p, 0) + b11 * h * TT(v, 0) + xs * dsd;
+            o[1 * nd + d] = b00 * TT(p0, 1) + b10 * h * TT(v0, 1) + b01 * TT(p, 1) + b11 * h * TT(v, 1) + ys * dsd;
             o[2 * nd + d] = h * dsd;
         }
     } else {
         for (int d = 0; d < nd; d++) {
-            o[0 * nd + d] = t->p[0][d];
-            o[1 * nd + d] = t->p[1][d];
+            o[0 * nd + d] = TT(p, 0);
+            o[1 * nd + d] = TT(p, 1);
             o[2 * nd + d] = 0;
         }
     }
-    for (int d = 0; d < nd; d++) o[3 * nd + d] = -t->zmin[d];
+    for (int d = 0; d < nd; d++) o[3 * nd + d] = -t->zmin[d][j];
 }
 
 static void *tworker(void *arg) {
@@ -1461,6 +1511,9 @@ static void *tworker(void *arg) {
         return (void *)1;
     }
     memset(rec, 0, rec_bytes);
+    memset(ctab, 0, ct_bytes);
+    memset(&TB->t, 0, sizeof TB->t);
+    memset(TB->cnz, 0, sizeof TB->cnz);
     B->tab = tab, TB->ctab = ctab, TB->rec = rec;
     int active = 0;
     for (int j = 0; j < LANES; j++) {
@@ -1474,7 +1527,7 @@ static void *tworker(void *arg) {
     }
     const tstep_fn step = pick_tstep(C);
     while (active > 0) {
-        step(C, B, TB, B->tab, C->grid, C->gpad, C->cbase);
+        step(C, B, TB, B->tab, C->grid, C->gpad, C->cbase, X->nd);
         for (int j = 0; j < LANES; j++) {
             if (B->idx[j] < 0 || !(B->landed[j] || B->step[j] >= B->maxs[j])) continue;
             tfinish_lane(X, B, TB, j);
@@ -1483,6 +1536,8 @@ static void *tworker(void *arg) {
                 tload_lane(X, B, TB, j, i);
             } else {
                 park_lane(C, B, j);
+                tclear_lane(&TB->t, j);
+                for (int d = 0; d < TDIR; d++) TB->cnz[d][j] = 0;
                 active--;
             }
         }
@@ -1542,3 +1597,4 @@ int SUFFIX(discus_tangents)(int64_t n, int threads, const real *y0, const real *
 /* The most tangent directions one call carries. */
 int SUFFIX(discus_tangent_dirs)(void) { return TDIR; }
 #undef RR
+#undef TT

@@ -112,6 +112,33 @@ def test_tangent_kernel_forward_bits(dtype):
     assert np.all(np.isfinite(N._from_bits(dout, dtype)))
 
 
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+def test_tangent_directions_are_independent(dtype):
+    """Each direction is its own dual number (the kernel's tangent pass loops over the nd directions given):
+    a call with some of the 14 directions gives those columns of the call with all 14, bit for bit, the
+    first three and the four the curve depends on (d_fca, r_mr, thk, w: the curve's gathers); 40 releases
+    on one thread, so a block ends with parked lanes."""
+    X = jnp.asarray(releases(40, seed=4), dtype)
+    model = default_aero()
+    spline = int(aero.prepare(model, jnp.zeros(14, dtype)).rising_d2 is not None)
+    flags = (1, int(bool(model.table.uniform)), 0, spline, float(COND.rho), float(COND.g), *map(float, COND.wind))
+    setup = N._Setup(COND, model, SOLVER, T_MAX, flags, 1, np.dtype(dtype))
+    y0, prm, maxs, curves, cost, _, _ = N._inputs(setup, X, len(X))
+    seeds = [np.asarray(a.astype(dtype)) for a in N._seeds(setup, X, len(X))[:3]]
+    floats = [np.asarray(a) for a in N._callback_args(setup, y0, prm, curves, cost)]
+    args = (floats[0], floats[1], np.asarray(maxs), *floats[2:])
+    kw = dict(flags=flags, threads=1, dtype=np.dtype(dtype))
+
+    def dout(cols):
+        bits = [np.asarray(N._to_bits(jnp.asarray(np.ascontiguousarray(a[..., cols])))) for a in seeds]
+        return N._from_bits(N._host_tangents(*args, *bits, **kw)[2], dtype)
+
+    full = dout(slice(0, 14))
+    assert np.all(np.isfinite(full)) and np.any(full[..., 10:] != 0)
+    for cols in (slice(0, 3), slice(10, 14)):
+        assert np.array_equal(dout(cols), full[..., cols]), cols
+
+
 def test_transforms_through_public_api():
     """jax.jvp, jax.jacfwd and jax.grad of user code through make_batch_simulator on Native(), and
     central differences (float64, fixed step)."""

@@ -173,6 +173,11 @@ def gradients(res: dict) -> str:
             if not a
             else f"{a['max_relative']:.1e} on {a['releases']:,} releases (<= {a['limit']:g}: {'met' if a['met'] else 'missed'})"
         )
+        if a and "native_vs_float64" in a:  # float32: both kernels against XLA's float64 Jacobian
+            agree += (
+                f"; against XLA float64: native {a['native_vs_float64']:.1e}, XLA {a['xla_vs_float64']:.1e} "
+                f"(d/d {a['native_vs_float64_worst']['variable']}, d/d {a['xla_vs_float64_worst']['variable']})"
+            )
         cost = r["forward_traj_per_s"] / r["gradient_traj_per_s"]
         rows.append(
             f"| {name}, fixed step | {_rate(r['forward_traj_per_s'])} | {_rate(r['gradient_traj_per_s'])} | {cost:.1f} | {agree} |"
@@ -184,8 +189,18 @@ def gradients(res: dict) -> str:
                 f"| {name}, step rule | {_rate(q['forward_traj_per_s'])} | {_rate(q['gradient_traj_per_s'])} | {cost:.1f} | |"
             )
     threads = res.get("threads")
+    per_row = ", ".join(
+        f"{name} {_rate(res[name]['per_row_traj_per_s'])}"
+        for name in ("float32", "float64")
+        if "per_row_traj_per_s" in res.get(name, {})
+    )
     return (
         "\n".join(rows)
+        + (
+            f"\n\nRow by row (`jax.vmap(jax.jacfwd(...))` of one design at a time), fixed step: {per_row} traj/s."
+            if per_row
+            else ""
+        )
         + f"\n\n`python benchmarks/gradients.py` ({threads or 'all'} thread(s), fixed step {res.get('step_s')} s with a "
         f"{res.get('t_max_s')} s bound, step rule with 20 s; load at the end {float((res.get('load_average_end') or [0])[0]):.1f}); {machine_line(res.get('machine'), res.get('load_average'))}.\n"
     )

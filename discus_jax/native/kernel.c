@@ -1088,7 +1088,8 @@ int SUFFIX(discus_grid_cells)(const real *grid, int A) {
  * 3/4 near the sweet spot, with the first 1, 10 and 14 of the design variables' directions): a step with
  * nd directions costs about 2 + 0.39 nd forward steps (2.4, 5.9 and 7.8 forward trajectories' time): the
  * recording pass and the repeated forward step about 2, each direction 0.39, 0.48 for the 4 on which the
- * curve depends (its gathers). A linearized step has about as many multiply-adds as the primal step (which
+ * curve depends (its gathers); on one thread, load 1.1: 3.5, 7.4 and 11.2, i.e. 0.43 and 0.95 (the same
+ * run's main-branch kernel: 22 at 14 directions). A linearized step has about as many multiply-adds as the primal step (which
  * has atan2, sqrt, divisions and the lookup besides), so forward mode with 14 directions costs at least
  * about 1 + 14 x 0.4 = 6.6 forward trajectories whatever the layout, and this kernel's 7.8: gradients at
  * F / 8 for a forward rate F. A reverse (adjoint) pass for the 4 outputs over a stored record (NREC reals

@@ -3,7 +3,9 @@
     python benchmarks/commands.py [--paper] [--out results/commands_TAG.json]
 
 * ``discus-jax simulate`` (the README's throw);
-* ``discus-jax optimize --preset quick`` (a front);
+* ``discus-jax optimize --preset quick`` (a front), then ``refine`` (40 steps from its sweet spot),
+  ``sensitivity`` (of its sweet spot) and ``refine --front`` (every member of it): issue 23's
+  derivatives from outside;
 * ``discus-jax sweep`` over a 408,000-throw grid around Table 2's design and over a 2,000-throw
   one, and over 102,000 and 2,000 uniform GA-box designs: the differences of the wall times give
   the throughput a long sweep reaches from outside (start-up and compilation cancel);
@@ -98,6 +100,9 @@ def main(argv=None) -> int:
     plan = [
         ("simulate", ["simulate"], 1, "one throw, the README's"),
         ("optimize quick", ["optimize", "--preset", "quick", "--quiet", "--out", "{d}/q"], 66_368, "a front: pop 64, 30 generations, n = 16, survivors resampled (+ the fresh front)"),
+        ("refine", ["refine", "--from", "{d}/q/sweet_spot.json", "--objective", "expected-legal", "--steps", "40", "--quiet", "--out", "{d}/rf"], None, "40 Adam steps from the quick front's sweet spot (float64, native tangents)"),
+        ("sensitivity", ["sensitivity", "--from", "{d}/q/sweet_spot.json"], None, "the quick front's sweet spot (float64, native tangents)"),
+        ("refine front", ["refine", "--front", "{d}/q/pareto.csv", "--quiet", "--out", "{d}/rff"], None, "every member of the quick front, then the fronts' fresh hypervolumes"),
         ("sweep grid 408k", ["sweep", *GRID_LARGE, "--out", "{d}/g.npz"], 408_000, "Table 2's design, gamma x pitch"),
         ("sweep grid 2k", ["sweep", *GRID_SMALL, "--out", "{d}/s.npz"], 2_000, ""),
         ("sweep GA 102k", ["sweep", "--random", "102000", "--out", "{d}/r.npz"], 102_000, "uniform in the GA box"),
@@ -139,7 +144,7 @@ def main(argv=None) -> int:
                 "wall_s": wall,
                 "first_run_s": first,
                 "throws": throws,
-                "throws_per_s": throws / wall if throws > 1 else None,
+                "throws_per_s": throws / wall if throws and throws > 1 else None,
                 "note": note + (f"; first run (empty cache) {first:.1f} s" if len(rounds) > 1 else ""),
             }
         )

@@ -280,9 +280,10 @@ class BatchSimulator:
     def in_chunks(self, x, *, seconds: float = 1.0, progress: Callable[[int, int], None] | None = None) -> Flight:
         """The flights of ``x: float[B, 14]`` as NumPy arrays, in calls of about ``seconds`` each: a
         long batch shows its progress (``progress(done, total)`` after each call) and a Ctrl-C ends
-        it after the call in flight. The first call takes 8,192 throws; the others a power of two
-        sized from its rate (so at most two compiled shapes; a short last call is padded with
-        copies of its first row)."""
+        it after the call in flight. Every call takes 8,192 throws on the native kernel (a call
+        costs it a few ms; one compiled shape spares a second trace and compile, about a second
+        from outside); on XLA the first call does and the others a power of two sized from its rate
+        (at most two compiled shapes). A short last call is padded with copies of its first row."""
         x = np.asarray(x)
         b, rows = len(x), 8192
         if b <= rows:
@@ -302,7 +303,7 @@ class BatchSimulator:
             s += n
             if progress is not None:
                 progress(s, b)
-            if len(parts) == 2:  # the second call's rate (the first one compiled) sizes the rest
+            if len(parts) == 2 and not isinstance(self.backend, Native):  # the second call's rate sizes the rest
                 rate = rows / max(time.perf_counter() - t0, 1e-9)
                 rows = int(2 ** np.clip(np.round(np.log2(max(rate * seconds, 1.0))), 13, 20))
         return jax.tree_util.tree_map(lambda *a: np.concatenate(a), *parts)

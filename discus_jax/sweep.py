@@ -5,7 +5,6 @@
 
 from __future__ import annotations
 
-import itertools
 import math
 
 import numpy as np
@@ -50,8 +49,9 @@ def grid_designs(base: np.ndarray, grids: list[tuple[str, np.ndarray]]) -> np.nd
     if total > 20_000_000:
         raise InputError(f"--grid: {total:,} throws; valid range is up to 20,000,000")
     X = np.repeat(base[None], total, axis=0)
-    for col, vals in zip((V.index(n) for n in names), zip(*itertools.product(*[g[1] for g in grids]))):
-        X[:, col] = vals
+    # the product's order (the first grid slowest) is C order of an "ij" mesh
+    for col, vals in zip((V.index(n) for n in names), np.meshgrid(*[g[1] for g in grids], indexing="ij")):
+        X[:, col] = vals.ravel()
     return X
 
 

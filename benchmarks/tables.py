@@ -133,7 +133,8 @@ def commands(res: dict) -> str:
     for k in res.get("kernel_in_process", []):
         rows.append(
             f"| {k['label']} ({k['backend']}, warm) | {k['wall_s']:.1f} | {k['throws']:,} | {k['throws_per_s']:,.0f} | "
-            f"the kernel's rate as the command calls it; from outside {100 * k['outside_share']:.0f} % of it |"
+            "the kernel's rate as the command calls it, a bound for the rate from outside: a difference above "
+            "it is the scatter of the start-ups (about ±0.5 s between processes on 2 cores) |"
         )
     cache = res.get("compilation_cache", "")
     return (

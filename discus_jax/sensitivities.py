@@ -32,6 +32,7 @@ from . import aero as _aero
 from . import defaults
 from .batch import XLA, Auto, Backend, gradient_backend
 from .robustness import fly
+from .samplers import MonteCarlo, perturbations, perturbed_designs
 from .solvers import DEFAULT_SOLVER, Solver
 from .throw import DEFAULT_T_MAX, Scan, default_aero, simulate
 from .variables import MC_HALF_WIDTH, N_VARS, VARIABLES, Conditions
@@ -144,15 +145,23 @@ def _var_se(d):
     return s2, np.sqrt(np.maximum(m4 - s2**2, 0.0) / n)
 
 
+def _loss_designs(x, half_width=MC_HALF_WIDTH) -> np.ndarray:
+    """``float[29, 14]``: x, then x - h_i e_i and x + h_i e_i for each variable."""
+    x = np.asarray(x, float)
+    eye = np.eye(N_VARS) * np.asarray(half_width)
+    return np.concatenate([x[None], x - eye, x + eye])
+
+
+def _losses(d):
+    return float(d[0]), d[0] - d[1 : 1 + N_VARS], d[0] - d[1 + N_VARS :]
+
+
 def one_at_a_time_losses(x, simulator: Callable, half_width=MC_HALF_WIDTH):
     """``(D(x), loss_minus, loss_plus)``: ``D(x) - D(x ∓ h_i e_i)`` for each variable alone.
 
     ``simulator``: ``X float[B, 14] -> Flight`` (:func:`discus_jax.batch.make_batch_simulator`).
     """
-    x = np.asarray(x, float)
-    eye = np.eye(N_VARS) * np.asarray(half_width)
-    d = _distances(simulator, np.concatenate([x[None], x - eye, x + eye]))
-    return float(d[0]), d[0] - d[1 : 1 + N_VARS], d[0] - d[1 + N_VARS :]
+    return _losses(_distances(simulator, _loss_designs(x, half_width)))
 
 
 def sampled_variance(x, simulator: Callable, key, n: int):
@@ -163,15 +172,19 @@ def sampled_variance(x, simulator: Callable, key, n: int):
     return float(v), float(se)
 
 
-def one_at_a_time_variance(x, simulator: Callable, key, m: int, half_width=MC_HALF_WIDTH):
-    """``(var float[14], se float[14])``: variance of D with variable i alone uniform on ±h_i (m throws each)."""
+def _oat_designs(x, key, m: int, half_width=MC_HALF_WIDTH) -> np.ndarray:
+    """``float[14 m, 14]``: for each variable i, m designs with i alone uniform on ±h_i."""
     x = np.asarray(x, float)
     u = np.asarray(jax.random.uniform(key, (N_VARS, int(m)), jnp.float64, -1.0, 1.0))
     X = np.repeat(x[None, None], N_VARS, 0).repeat(int(m), 1)  # [14, m, 14]
     idx = np.arange(N_VARS)
     X[idx, :, idx] += u * np.asarray(half_width)[:, None]
-    d = _distances(simulator, X.reshape(-1, N_VARS)).reshape(N_VARS, int(m))
-    return _var_se(d)
+    return X.reshape(-1, N_VARS)
+
+
+def one_at_a_time_variance(x, simulator: Callable, key, m: int, half_width=MC_HALF_WIDTH):
+    """``(var float[14], se float[14])``: variance of D with variable i alone uniform on ±h_i (m throws each)."""
+    return _var_se(_distances(simulator, _oat_designs(x, key, m, half_width)).reshape(N_VARS, int(m)))
 
 
 def sensitivity(
@@ -196,10 +209,17 @@ def sensitivity(
     d0, g = distance_gradient(
         jnp.asarray(x, jnp.float64), conditions, aero, solver=solver, t_max=t_max, backend=backend
     )
-    _, lm, lp = one_at_a_time_losses(x, simulator)
     k_oat, k_tot = jax.random.split(key)
-    var_oat, var_oat_se = one_at_a_time_variance(x, simulator, k_oat, m)
-    var_tot, var_tot_se = sampled_variance(x, simulator, k_tot, n)
+    # the throws of one_at_a_time_losses, one_at_a_time_variance and sampled_variance (the latter
+    # through fly's own draws) in one call of the simulator: one compiled shape instead of three
+    x = np.asarray(x, float)
+    dtype = getattr(simulator, "dtype", np.dtype(defaults.BATCH_DTYPE))
+    delta = np.asarray(perturbations(k_tot, 1, int(n), MonteCarlo(), dtype=dtype), float)
+    parts = [_loss_designs(x), _oat_designs(x, k_oat, m), perturbed_designs(x[None], delta, np).reshape(-1, N_VARS)]
+    d = np.split(_distances(simulator, np.concatenate(parts)), np.cumsum([len(p) for p in parts])[:-1])
+    _, lm, lp = _losses(d[0])
+    var_oat, var_oat_se = _var_se(d[1].reshape(N_VARS, int(m)))
+    var_tot, var_tot_se = (float(v) for v in _var_se(d[2][1:]))
     vl = linear_variance(g)
     return Sensitivity(
         distance=d0,

@@ -80,6 +80,7 @@ __all__ = [
     "evaluate_batched",
     "f2_control_variate",
     "fly",
+    "fly_designs",
     "make_robust_evaluator",
     "perturbations",
     "perturbed_designs",
@@ -307,6 +308,15 @@ def f2_control_variate(t: Throws, delta, gradient, half_width=None):
 # ----------------------------------------------------------------------------- host level
 
 
+def fly_designs(X, simulator: Callable, key, n: int, *, sampler: Sampler = MonteCarlo(), crn: bool = False):
+    """The designs :func:`fly` flies: ``float[pop (1 + n), 14]`` (NumPy), each candidate of ``X: float[pop, 14]``
+    followed by its ``n`` perturbed designs, δ drawn in the simulator's precision."""
+    X = np.atleast_2d(np.asarray(X, dtype=float))
+    dtype = getattr(simulator, "dtype", np.dtype(BATCH_DTYPE))
+    delta = np.asarray(perturbations(key, X.shape[0], int(n), sampler, crn=crn, dtype=dtype), float)
+    return perturbed_designs(X, delta, np).reshape(-1, N_VARS)
+
+
 def fly(X, simulator: Callable, key, n: int, *, sampler: Sampler = MonteCarlo(), crn: bool = False, tau=None):
     """:class:`Throws` ``[pop, 1 + n]`` (NumPy) of designs ``X: float[pop, 14]`` and ``n`` perturbations
     of each, flown by ``simulator`` (``X float[B, 14] -> Flight``, e.g.
@@ -314,9 +324,7 @@ def fly(X, simulator: Callable, key, n: int, *, sampler: Sampler = MonteCarlo(),
     X = np.atleast_2d(np.asarray(X, dtype=float))
     pop = X.shape[0]
     n = check_samples(n)
-    dtype = getattr(simulator, "dtype", np.dtype(BATCH_DTYPE))
-    delta = np.asarray(perturbations(key, pop, n, sampler, crn=crn, dtype=dtype), float)
-    allx = perturbed_designs(X, delta, np).reshape(pop * (1 + n), N_VARS)
+    allx = fly_designs(X, simulator, key, n, sampler=sampler, crn=crn)
     fl = simulator(allx)
     fl = jax.tree_util.tree_map(lambda a: np.asarray(a).reshape(pop, 1 + n), fl._replace(trajectory=None))
     return Throws.of(fl._replace(distance=fl.distance.astype(float), g1=fl.g1.astype(float)), tau, np)

@@ -31,8 +31,7 @@ import numpy as np
 from . import aero as _aero
 from . import defaults
 from .batch import XLA, Auto, Backend, gradient_backend
-from .robustness import fly
-from .samplers import MonteCarlo, perturbations, perturbed_designs
+from .robustness import fly, fly_designs
 from .solvers import DEFAULT_SOLVER, Solver
 from .throw import DEFAULT_T_MAX, Scan, default_aero, simulate
 from .variables import MC_HALF_WIDTH, N_VARS, VARIABLES, Conditions
@@ -213,9 +212,7 @@ def sensitivity(
     # the throws of one_at_a_time_losses, one_at_a_time_variance and sampled_variance (the latter
     # through fly's own draws) in one call of the simulator: one compiled shape instead of three
     x = np.asarray(x, float)
-    dtype = getattr(simulator, "dtype", np.dtype(defaults.BATCH_DTYPE))
-    delta = np.asarray(perturbations(k_tot, 1, int(n), MonteCarlo(), dtype=dtype), float)
-    parts = [_loss_designs(x), _oat_designs(x, k_oat, m), perturbed_designs(x[None], delta, np).reshape(-1, N_VARS)]
+    parts = [_loss_designs(x), _oat_designs(x, k_oat, m), fly_designs(x, simulator, k_tot, int(n))]
     d = np.split(_distances(simulator, np.concatenate(parts)), np.cumsum([len(p) for p in parts])[:-1])
     _, lm, lp = _losses(d[0])
     var_oat, var_oat_se = _var_se(d[1].reshape(N_VARS, int(m)))

@@ -74,7 +74,7 @@ def gradient_function(sim):
     return lambda X: np.asarray(one(jnp.asarray(X, sim.dtype)), float)
 
 
-def hessian(sim, x, g_of) -> np.ndarray:
+def hessian(x, g_of) -> np.ndarray:
     """Central differences of the gradient, step 5 % of each half-width, symmetrized."""
     eps = 0.05 * H
     X = np.concatenate([x + np.diag(eps), x - np.diag(eps)])
@@ -140,7 +140,7 @@ def study(x, n: int, repeats: int, reference: int, seed: int, target: float) -> 
         fly(np.zeros((1, 1000, 14)))
         t_fwd = (time.perf_counter() - t) / 1000
     g = g_of(x[None])[0]
-    Hm = hessian(sim, x, g_of)
+    Hm = hessian(x, g_of)
     ec2 = second_order_mean(g, Hm)
 
     draws = {

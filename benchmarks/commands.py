@@ -9,10 +9,13 @@
 * ``discus-jax sweep`` over a 408,000-throw grid around Table 2's design and over a 2,000-throw
   one, and over 102,000 and 2,000 uniform GA-box designs: the differences of the wall times give
   the throughput a long sweep reaches from outside (start-up and compilation cancel);
-* with ``--paper``, ``discus-jax optimize --preset paper`` (the seed's study; minutes).
+* with ``--paper``, ``discus-jax optimize --preset paper`` (the seed's scale with the search's
+  estimator of eq 18; minutes).
 
-JAX's compilation cache is emptied (a new folder) before the first round and kept for the
-second: the first round is a first run on a machine, the second a run after it (the native
+The package's modules are byte-compiled first (``compileall``, as ``pip install`` does; an
+environment with ``PYTHONDONTWRITEBYTECODE`` set would otherwise compile them anew in every
+process, about 1.2 s of each start-up). JAX's compilation cache is emptied (a new folder) before
+the first round and kept for the second: the first round is a first run on a machine, the second a run after it (the native
 kernel's build is cached in both). The table (``.md``) is written beside the JSON
 (``benchmarks/tables.py``).
 """
@@ -97,6 +100,9 @@ def main(argv=None) -> int:
     cache = work / "jax_cache"
     env = dict(os.environ, JAX_COMPILATION_CACHE_DIR=str(cache))
     env.pop("XLA_FLAGS", None)
+    import discus_jax
+
+    subprocess.run([sys.executable, "-m", "compileall", "-q", str(Path(discus_jax.__file__).parent)], check=True)
     plan = [
         ("simulate", ["simulate"], 1, "one throw, the README's"),
         ("optimize quick", ["optimize", "--preset", "quick", "--quiet", "--out", "{d}/q"], 66_368, "a front: pop 64, 30 generations, n = 16, survivors resampled (+ the fresh front)"),
@@ -114,8 +120,8 @@ def main(argv=None) -> int:
             (
                 "optimize paper",
                 ["optimize", "--preset", "paper", "--quiet", "--out", "{d}/p"],
-                35_700_000,
-                "the seed's study (default: survivors resampled)",
+                17_512_500,
+                "the default paper study: pop 500 x 700 generations, n = 24 Sobol', survivors resampled",
             )
         )
     rounds = []

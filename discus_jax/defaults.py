@@ -29,6 +29,8 @@ __all__ = [
     "REFINE_STEPS",
     "REFINE_T_MAX",
     "ROBUSTNESS_SAMPLES",
+    "SEARCH_SAMPLER",
+    "SEARCH_SAMPLES",
     "SECTOR_TAU",
     "T_MAX",
 ]
@@ -44,8 +46,13 @@ MAX_STEPS = 2_000_000
 #: Throws per vmapped chunk on one XLA device (fits the CPU caches; larger on GPUs).
 CHUNK = 256
 
-#: n of eq (18) during a search (the seed, section 4.4).
+#: n of eq (18) in the seed's search (section 4.4, plain Monte Carlo): the robust evaluator's default.
 MC_SAMPLES = 50
+#: Eq (18)'s estimator during a search (``discus-jax optimize`` and its presets): scrambled Sobol'
+#: points, n = 24, half the seed's trajectories for the same fresh hypervolume of the front
+#: (``experiments/objectives.py``); ``--sampler mc --mc-samples 50`` is the seed's.
+SEARCH_SAMPLER = "sobol"
+SEARCH_SAMPLES = 24
 #: Fresh perturbations per member when a search's final front is re-estimated.
 FINAL_SAMPLES = 1000
 #: Perturbed throws of ``discus-jax robustness``.

@@ -2,16 +2,20 @@
 
     python experiments/objectives.py [RUN ...] [--n 4000] [--seed 4000] [--out DIR] [--tables]
 
-Each RUN is a run folder of ``discus-jax optimize`` (default: the paper study with the seed's
-objectives, ``experiments/results/objectives/distance``, and the same study with ``--objective
-expected-legal``, ``experiments/results/objectives/expected_legal``, and the seed's objectives on
-half the trajectories, ``--mc-samples 25`` with ``--sampler sobol`` and with plain MC,
-``.../sobol25`` and ``.../mc25``). For every run, each
+Each RUN is a run folder of ``discus-jax optimize`` (default: the default paper study,
+``experiments/results/paper_study`` (``--preset paper``: Sobol' points, n = 24); with the seed's
+estimator (``--sampler mc --mc-samples 50``), the seed's objectives,
+``experiments/results/objectives/distance``, and ``--objective expected-legal``,
+``experiments/results/objectives/expected_legal``; and the seed's objectives on half the
+trajectories, ``--mc-samples 25`` with ``--sampler sobol`` and with plain MC, ``.../sobol25`` and
+``.../mc25``). For every run, each
 sweet-spot rule's pick (``sweet_spot.json``: the rule the run used and the other rules' picks,
 :data:`discus_jax.objectives.SWEET_SPOT_RULES`) is flown again on ``--n`` fresh perturbed
 throws (Table 1's MC ranges) from keys independent of the run's: the figures a coach acts on
 (distance, F2, expected legal distance, fouls) without the winner's curse of the selection.
 The front's hypervolume uses the run's own fresh re-estimation (``pareto.csv``'s ``f2_m``).
+Beside them, :data:`ESTIMATOR_RUNS`: the paper-scale search with each estimator of eq (18) over
+seeds, read from their folders (the front's fresh hypervolume, the search's trajectories).
 
 Writes ``summary.json`` and ``summary.md`` into ``--out`` (default
 ``experiments/results/objectives``); ``--tables`` rewrites the table from the stored JSON.
@@ -48,13 +52,29 @@ from discus_jax.batch import make_batch_simulator
 from discus_jax.optimization.checkpoint import read_run_config
 from discus_jax.optimization.outputs import read_pareto
 
-RUNS = tuple(
-    ROOT / "experiments/results/objectives" / name
-    # the seed's objectives and the expected legal distance (n = 50, mc); the seed's objectives on
-    # half the trajectories (n = 25), Sobol' points and plain MC (issue 25: F2 in fewer throws)
-    for name in ("distance", "expected_legal", "sobol25", "mc25")
-)
 OUT = ROOT / "experiments/results/objectives"
+RESULTS = ROOT / "experiments/results"
+RUNS = (
+    # the default paper study (``discus-jax optimize --preset paper``: Sobol' points, n = 24)
+    RESULTS / "paper_study",
+    # the seed's objectives and the expected legal distance with the seed's estimator (n = 50, mc);
+    # the seed's objectives on half the trajectories (n = 25), Sobol' points and plain MC
+    *(OUT / name for name in ("distance", "expected_legal", "sobol25", "mc25")),
+)
+#: Eq (18)'s estimator in the paper-scale search (the seed's objectives, NSGA-II, pop 500 x 700
+#: generations, survivors resampled): (sampler, n) -> run folders over seeds (read, not flown).
+ESTIMATOR_RUNS = {
+    ("mc", 50): (
+        RESULTS / "paper_study_mc50",
+        OUT / "distance",
+        RESULTS / "paper_seeds/runs/nsga2_s1",
+        RESULTS / "paper_seeds/runs/nsga2_s2",
+    ),
+    ("mc", 25): (OUT / "mc25",),
+    ("sobol", 25): (OUT / "sobol25", OUT / "estimators/sobol25_s1"),
+    ("sobol", 24): (RESULTS / "paper_study", OUT / "estimators/sobol24_s1"),
+    ("sobol", 16): (OUT / "estimators/sobol16_s0", OUT / "estimators/sobol16_s1"),
+}
 
 
 def picks(run: Path, used: str) -> dict[str, dict]:
@@ -95,6 +115,45 @@ def study(run: Path, n: int, seed: int) -> dict:
         "used_rule": cfg.sweet_spot,
         "rules": rules,
     }
+
+
+def estimator_runs() -> list[dict]:
+    """Per (sampler, n) of :data:`ESTIMATOR_RUNS`: each run's seed, search trajectories and wall
+    time (``history.csv``'s last row), front members and the front's hypervolume on its fresh F2."""
+    out = []
+    for (sampler, n), folders in ESTIMATOR_RUNS.items():
+        runs = []
+        for f in folders:
+            cfg = read_run_config(f)
+            if (cfg.sampler, cfg.mc_samples, cfg.objective, cfg.algorithm) != (sampler, n, "distance", "nsga2"):
+                raise SystemExit(f"{rel(f)}: {cfg.sampler}, n = {cfg.mc_samples}, {cfg.objective}, {cfg.algorithm}; "
+                                 f"expected {sampler}, n = {n}, distance, nsga2")  # fmt: skip
+            last = np.loadtxt(f / "history.csv", delimiter=",", skiprows=1, ndmin=2)[-1]
+            front = read_pareto(f)
+            runs.append({"run": rel(f), "seed": cfg.seed, "trajectories": int(last[5]), "wall_s": float(last[6]),
+                         "front_members": int(len(front["distance_m"])),
+                         "hv_fresh": hypervolume(front["distance_m"], front["f2_m"])})  # fmt: skip
+        out.append({"sampler": sampler, "n": n, "runs": runs})
+    return out
+
+
+def estimator_markdown(est: list[dict]) -> list[str]:
+    base = next(e for e in est if (e["sampler"], e["n"]) == ("mc", 50))["runs"][0]["trajectories"]
+    rows = []
+    for e in est:
+        hv = [r["hv_fresh"] for r in e["runs"]]
+        traj = e["runs"][0]["trajectories"]
+        rows.append(
+            [
+                f"{e['sampler']}, {e['n']}" + (" (the seed's)" if (e["sampler"], e["n"]) == ("mc", 50) else ""),
+                f"{traj / 1e6:.1f} M ({100 * traj / base:.0f} %)",
+                ", ".join(f"{r['hv_fresh']:.2f} (seed {r['seed']})" for r in e["runs"]),
+                f"{np.mean(hv):.2f}" + (f" ({min(hv):.2f}-{max(hv):.2f})" if len(hv) > 1 else ""),
+                ", ".join(f"{r['wall_s']:.0f}" for r in e["runs"]),
+            ]
+        )
+    head = ["F2 sampler, n", "search trajectories", "front HV, fresh F2, per run", "mean (range)", "search wall [s]"]
+    return md_table(head, rows)
 
 
 def markdown(res: dict) -> str:
@@ -143,6 +202,15 @@ def markdown(res: dict) -> str:
     )
     lines += ["", "The front's figures are the run's own fresh re-estimation (1,000 throws a member; the best "
               "expected legal distance is a maximum over members, so biased high).", ""]  # fmt: skip
+    if res.get("estimators"):
+        lines += ["Eq (18)'s estimator in the paper-scale search (NSGA-II, pop 500 x 700 generations, the seed's "
+                  "objectives, survivors resampled), over seeds:", ""]  # fmt: skip
+        lines += estimator_markdown(res["estimators"])
+        lines += ["", "Search trajectories as `history.csv` counts them (initial population included), against the "
+                  "seed's estimator; each front's hypervolume on its own fresh F2 (1,000 throws a member); the "
+                  "search's wall time from `history.csv` (start-up, the final re-estimation and the files not "
+                  "included; the first mc, 50 run on the Intel VM, the others on the AMD VM, some while other jobs "
+                  "ran).", ""]  # fmt: skip
     lines.append(table_line(res, "python experiments/objectives.py"))
     return "\n".join(lines)
 
@@ -167,6 +235,7 @@ def main(argv=None) -> int:
             "n": a.n,
             "seed": a.seed,
             "runs": [study(Path(r), a.n, a.seed) for r in a.runs],
+            "estimators": estimator_runs(),
         }
         res["wall_s"] = time.perf_counter() - t0
         a.out.mkdir(parents=True, exist_ok=True)

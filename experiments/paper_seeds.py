@@ -1,11 +1,12 @@
 """Fig. 8 at the seed's scale, several seeds: NSGA-II and ARGA, pop 500 x 700 generations x n = 50.
 
-Each (algorithm, seed) is one run of ``discus-jax optimize --preset paper --algorithm ALG --seed S``
+Each (algorithm, seed) is one run of ``discus-jax optimize --preset paper --sampler mc --mc-samples 50
+--algorithm ALG --seed S``
 (the library's :func:`~discus_jax.optimization.run_optimization`: survivors resampled every
 generation, the final front re-estimated on n = 1000 fresh perturbations per member, keys
 independent of the search's) in the folder ``RUNS/ALG_sS``. A folder that already holds a finished
 run (``pareto.csv``) is read, one with a checkpoint is resumed, a missing one is run. Seed 0 of each
-algorithm is, by default, the stored full-scale run of ``results/paper_study`` (NSGA-II) and
+algorithm is, by default, the stored full-scale run of ``results/paper_study_mc50`` (NSGA-II) and
 ``results/paper_study_arga`` (ARGA).
 
 Per run, from its ``pareto.csv`` and ``sweet_spot.json``: the front's hypervolume with F1 = -(nominal
@@ -59,13 +60,14 @@ from common import (  # noqa: E402
 )
 
 from discus_jax.objectives import HV_REF  # noqa: E402
-from discus_jax.optimization import PRESETS, OptimizeConfig, run_optimization  # noqa: E402
+from discus_jax.optimization import OptimizeConfig, run_optimization  # noqa: E402
+from discus_jax.optimization.config import SEED_STUDY  # noqa: E402
 from discus_jax.optimization.outputs import read_pareto  # noqa: E402
 from discus_jax.solvers import DEFAULT_SOLVER  # noqa: E402
 from discus_jax.variables import SWEET_SPOT, VARIABLES  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
-STORED = {"nsga2": HERE / "results" / "paper_study", "arga": HERE / "results" / "paper_study_arga"}
+STORED = {"nsga2": HERE / "results" / "paper_study_mc50", "arga": HERE / "results" / "paper_study_arga"}
 LABEL = {"nsga2": "NSGA-II", "arga": "ARGA"}
 COLOR = {"nsga2": "C0", "arga": "C3"}
 QUICK = dict(pop=16, generations=3, mc_samples=4, final_samples=16)
@@ -91,8 +93,9 @@ COLUMNS = (
 
 
 def config(algorithm: str, seed: int, quick: bool) -> OptimizeConfig:
-    """The seed's settings (``--preset paper``) or the quick ones, for one algorithm and seed."""
-    scale = QUICK if quick else PRESETS["paper"]
+    """The seed's settings (:data:`~discus_jax.optimization.config.SEED_STUDY`: ``--preset paper
+    --sampler mc --mc-samples 50``) or the quick ones, for one algorithm and seed."""
+    scale = QUICK if quick else SEED_STUDY
     return replace(OptimizeConfig(), algorithm=algorithm, seed=int(seed), **scale)
 
 
@@ -191,7 +194,7 @@ def markdown(summary: dict) -> str:
     14 variables beside Table 2's."""
     sc, runs, ref = summary["scale"], summary["runs"], summary["hv_ref"]
     s = SEED_FIG8
-    paper = all(sc.get(k) == PRESETS["paper"][k] for k in ("pop", "generations", "mc_samples"))
+    paper = all(sc.get(k) == SEED_STUDY[k] for k in ("pop", "generations", "mc_samples"))
     settings = " (the seed's settings)" if paper else ""
     rows = [
         ["seed paper (ARGA)", "", "not given", "not given", f"{s['longest_m']} ({s['longest_f2_m']}, not given)",
@@ -254,10 +257,10 @@ def markdown(summary: dict) -> str:
             *md_table(["variable", "Table 2 (seed)", *labels], var_rows),
         ]
     stored_seed0 = any(r["seed"] == 0 and Path(r["folder"]).name.startswith("paper_study") for r in runs)
-    what = " (seed 0 read from `experiments/results/paper_study` and `paper_study_arga`)" if stored_seed0 else ""
+    what = " (seed 0 read from `experiments/results/paper_study_mc50` and `paper_study_arga`)" if stored_seed0 else ""
     lines += [
         "",
-        f"Each run: `discus-jax optimize {'--preset paper' if paper else '(the settings above)'} --algorithm ALG "
+        f"Each run: `discus-jax optimize {'--preset paper --sampler mc --mc-samples 50' if paper else '(the settings above)'} --algorithm ALG "
         f"--seed S`{what}.",
         "",
         table_line(summary, "python experiments/paper_seeds.py", earlier(summary, STEP_RULE_HALVINGS)),
@@ -318,7 +321,7 @@ def main(argv=None):
         w.writerow(COLUMNS)
         for r in rows:
             w.writerow([r[c] if isinstance(r[c], str) else f"{float(r[c]):.6g}" for c in COLUMNS])
-    scale = QUICK if a.quick else dict(PRESETS["paper"], final_samples=OptimizeConfig().final_samples)
+    scale = QUICK if a.quick else dict(SEED_STUDY, final_samples=OptimizeConfig().final_samples)
     summary = {
         "scale": scale,
         "hv_ref": list(HV_REF),

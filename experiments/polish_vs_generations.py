@@ -1,6 +1,6 @@
 """Gradient polish of a finished front against the same trajectories spent on more generations.
 
-A finished run (default ``experiments/results/paper_study/``, the paper-scale NSGA-II run) has
+A finished run (default ``experiments/results/paper_study_mc50/``, the paper-scale NSGA-II run) has
 a front of k members. Two ways to spend a few more trajectories on it:
 
 * **polish** (:func:`discus_jax.refinement.polish_front`, what ``discus-jax refine --front`` runs):
@@ -139,7 +139,7 @@ def markdown(summary: dict) -> str:
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--run", type=Path, default=HERE / "results" / "paper_study", help="finished run folder")
+    ap.add_argument("--run", type=Path, default=HERE / "results" / "paper_study_mc50", help="finished run folder")
     ap.add_argument("--steps", type=int, default=10, help="polish steps (refine --front's --steps)")
     ap.add_argument("--mc-samples", type=int, default=16, help="polish SAA samples")
     ap.add_argument("--fresh", type=int, default=1000, help="fresh perturbed throws per member for the comparison")

@@ -218,19 +218,30 @@ def test_a_checkpoint_of_the_earlier_layout_resumes_to_its_front(algorithm, tmp_
     # the columns it had (later versions add some) and its sweet spot, exactly
     old = [r.split(",") for r in (d / "expected_pareto.csv").read_text().splitlines()]
     new = [r.split(",") for r in (d / "pareto.csv").read_text().splitlines()]
-    assert [r[: len(old[0])] for r in new] == old
+    new = [r[: len(old[0])] for r in new]
+    assert new[0] == old[0] and len(new) == len(old)
+    # the 14 variables (the search's own float32 values) exactly; the statistics (float32 sums over
+    # 1,000 throws, whose reduction order XLA chooses per CPU: 3e-6 relative apart on an AVX-512 AMD
+    # Zen 5 VM) to 1e-5 relative or one unit of the last digit written (6 significant digits)
+    for a, b in zip(new[1:], old[1:], strict=True):
+        assert a[: len(NAMES)] == b[: len(NAMES)]
+        for x, y in zip(a[len(NAMES) :], b[len(NAMES) :], strict=True):
+            fx, fy = float(x), float(y)
+            unit = 10.0 ** (np.floor(np.log10(abs(fy))) - 5) if fy != 0.0 and np.isfinite(fy) else 0.0
+            assert fx == fy or abs(fx - fy) <= max(1.0000001 * unit, 1e-5 * abs(fy)), (x, y)
     was, now = (json.loads((d / f).read_text()) for f in ("expected_sweet_spot.json", "sweet_spot.json"))
     assert now["design"] == was["design"]
 
     # its statistics: float32 means whose reduction order XLA may choose anew when the compiled statistics gain
-    # outputs (the expected legal distance moved the mean distance by 2 ulps): equal within 1e-6 relative
+    # outputs (the expected legal distance moved the mean distance by 2 ulps) or per CPU (1.7e-6 relative in
+    # F2's standard error on an AVX-512 AMD Zen 5 VM): equal within 1e-5 relative
     def close(a, b, where):
         if isinstance(b, dict):
             assert isinstance(a, dict) and set(a) >= set(b), where
             for k in b:
                 close(a[k], b[k], f"{where}.{k}")
         elif isinstance(b, float):
-            assert a == pytest.approx(b, rel=1e-6, abs=1e-9), where
+            assert a == pytest.approx(b, rel=1e-5, abs=1e-9), where
         else:
             assert a == b, where
 

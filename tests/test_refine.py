@@ -14,7 +14,7 @@ from discus_jax.aero import default_model
 from discus_jax.solvers import InertialLawsonRK4
 from discus_jax.variables import Conditions
 
-# The paper-study sweet spot (experiments/results/paper_study/sweet_spot.json), rounded.
+# The paper-study sweet spot (experiments/results/paper_study_mc50/sweet_spot.json), rounded.
 PAPER_SWEET = np.array(
     [41.5924, 15.6485, 25.1474, 20.481, 12.7933, 0.34869, -0.08692, 6.97638, 0.0058718, 1.02021, 52.5864, 6.41848,
      37.4077, 181.737]

@@ -81,7 +81,7 @@ def _config_from_args(args):
         pop=pick("pop", d.pop),
         generations=pick("generations", d.generations),
         mc_samples=pick("mc_samples", d.mc_samples),
-        sampler=args.sampler,
+        sampler=pick("sampler", d.sampler),
         crn=bool(args.crn),
         seed=int(args.seed),
         cmaes_k=int(args.cmaes_k),
@@ -133,7 +133,7 @@ def run(args) -> int:
             changed = []
             for flag in explicit:
                 field = _FLAG_FIELDS[flag]
-                fields = [field] if field else ["pop", "generations", "mc_samples"]
+                fields = [field] if field else ["pop", "generations", "mc_samples", "sampler"]
                 for fld in fields:
                     a, b = _field(new, fld), _field(stored, fld)
                     if not _same(a, b):
@@ -249,12 +249,23 @@ def register(sub):
         "--preset",
         choices=tuple(PRESETS),
         default=None,
-        help="paper: pop 500, 700 generations, n = 50 (the seed); quick: pop 64, 30 generations, n = 16",
+        help=f"paper: pop 500, 700 generations (the seed's scale), n = {defaults.SEARCH_SAMPLES} "
+        f"{defaults.SEARCH_SAMPLER} (the seed's estimator: --sampler mc --mc-samples 50); "
+        "quick: pop 64, 30 generations, n = 16 mc",
     )
     p.add_argument("--pop", type=F.whole, default=None, help="population size (default 500)")
     p.add_argument("--generations", type=F.whole, default=None, help="generations (default 700)")
-    p.add_argument("--mc-samples", type=F.whole, default=None, help=f"n of eq 18 (default {defaults.MC_SAMPLES})")
-    p.add_argument("--sampler", default="mc", help=f"perturbation sampler: {', '.join(SAMPLERS)} (default mc)")
+    p.add_argument(
+        "--mc-samples",
+        type=F.whole,
+        default=None,
+        help=f"n of eq 18 (default {defaults.SEARCH_SAMPLES}; the seed's 50)",
+    )
+    p.add_argument(
+        "--sampler",
+        default=None,
+        help=f"perturbation sampler: {', '.join(SAMPLERS)} (default {defaults.SEARCH_SAMPLER}; the seed's mc)",
+    )
     p.add_argument("--crn", action="store_true", help="common random numbers: one perturbation set per generation")
     p.add_argument("--seed", type=F.seed, default=0)
     p.add_argument("--cmaes-k", type=F.whole, default=10, help="number of weight vectors / CMA-ES instances")

@@ -22,13 +22,18 @@ from ..search import ALGORITHMS, ScalarizedCMAES, Search
 from ..solvers import Solver, solver_from_spec
 from ..variables import N_VARS, Conditions, InputError
 
-__all__ = ["AeroSpec", "OptimizeConfig", "PRESETS"]
+__all__ = ["AeroSpec", "OptimizeConfig", "PRESETS", "SEED_STUDY"]
+
+#: The seed's own study (section 4.1, 4.4): its population and generations, and its estimator of
+#: eq (18), plain Monte Carlo with n = 50 (``--preset paper --sampler mc --mc-samples 50``).
+SEED_STUDY: dict[str, Any] = dict(pop=500, generations=700, mc_samples=50, sampler="mc")
 
 PRESETS: dict[str, dict[str, Any]] = {
-    # The seed's settings (section 4.1, 4.4).
-    "paper": dict(pop=500, generations=700, mc_samples=50),
+    # The seed's scale (pop 500, 700 generations) with the search's estimator of eq (18)
+    # (defaults.SEARCH_SAMPLER, SEARCH_SAMPLES: half the seed's trajectories, see defaults).
+    "paper": dict(pop=500, generations=700, mc_samples=defaults.SEARCH_SAMPLES, sampler=defaults.SEARCH_SAMPLER),
     # A front in well under a minute of search on 2 CPU cores.
-    "quick": dict(pop=64, generations=30, mc_samples=16),
+    "quick": dict(pop=64, generations=30, mc_samples=16, sampler="mc"),
 }
 
 
@@ -75,7 +80,9 @@ class OptimizeConfig:
       :data:`discus_jax.objectives.SWEET_SPOT_RULES` (``legal``, the default: at most 2 % fouls;
       ``knee``, the seed's; run folders written before the rule existed resume with ``knee``).
     - ``mc_samples``: n of eq (18) during the search; ``sampler`` (a name in
-      :data:`discus_jax.robustness.SAMPLERS`); ``crn`` (common random numbers).
+      :data:`discus_jax.robustness.SAMPLERS`); ``crn`` (common random numbers). Default: scrambled
+      Sobol' points, n = 24 (:data:`discus_jax.defaults.SEARCH_SAMPLES`); the seed's is plain MC,
+      n = 50 (:data:`SEED_STUDY`), which run folders written without these fields resume with.
     - ``seed``: every key of the run derives from it.
     - ``cmaes_k``: number of weight vectors / CMA-ES instances (``cmaes-scalarized``).
     - ``conditions``: the throw's :class:`~discus_jax.variables.Conditions`; ``aero``: :class:`AeroSpec`.
@@ -95,8 +102,8 @@ class OptimizeConfig:
     sweet_spot: str = "legal"
     pop: int = 500
     generations: int = 700
-    mc_samples: int = defaults.MC_SAMPLES
-    sampler: str = "mc"
+    mc_samples: int = defaults.SEARCH_SAMPLES
+    sampler: str = defaults.SEARCH_SAMPLER
     crn: bool = False
     seed: int = 0
     cmaes_k: int = 10
@@ -207,6 +214,9 @@ class OptimizeConfig:
         if cond.get("i_l", 0.0) is None:
             del cond["i_l"]  # NaN: derived from the design (the default object, so configs compare equal)
         d.setdefault("sweet_spot", "knee")  # a run folder from before the rule existed keeps its rule
+        # and one from before the search's estimator changed (from the seed's) keeps the seed's
+        d.setdefault("sampler", SEED_STUDY["sampler"])
+        d.setdefault("mc_samples", SEED_STUDY["mc_samples"])
         fields = {f.name: f for f in dataclasses.fields(cls)}
         kw = {k: _typed(k, v, _FIELD_TYPES[k]) for k, v in d.items() if k in fields and k in _FIELD_TYPES}
         for k, v in cond.items():

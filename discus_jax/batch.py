@@ -239,14 +239,19 @@ def gradient_backend(backend: Backend, aero: _aero.AeroModel, solver: Solver, dt
     gives :class:`Native` where it would run it and the kernel's tangents cover it
     (:func:`~discus_jax.native.gradient_unsupported_reason`: no stall hysteresis), else
     :class:`XLA` (the reference, the accelerator path and reverse mode); any other backend is
-    resolved as :meth:`Backend.resolve` resolves it (a :class:`Native` refuses hysteresis when
-    differentiated, saying so)."""
+    resolved as :meth:`Backend.resolve` resolves it, and a :class:`Native` whose tangents do not
+    cover the configuration (stall hysteresis) is refused with ``ValueError`` saying why."""
     if isinstance(backend, Auto):
         chosen = backend.resolve(aero, solver, dtype)
         if isinstance(chosen, Native) and _native.gradient_unsupported_reason(aero, solver=solver, dtype=dtype):
             return backend.xla
         return chosen
-    return backend.resolve(aero, solver, dtype)
+    chosen = backend.resolve(aero, solver, dtype)
+    if isinstance(chosen, Native):
+        why = _native.gradient_unsupported_reason(aero, solver=solver, dtype=dtype)
+        if why:
+            raise ValueError(f"backend {chosen!r}: {why}")
+    return chosen
 
 
 def backend_from_name(name: str) -> Backend:

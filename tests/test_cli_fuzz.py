@@ -152,6 +152,7 @@ COMMANDS = {
             ["--seed", "-1"],
             ["--roll", "50"],
             ["--row", "3"],
+            ["--backend", "native", "--hysteresis"],
             ["--from", "{nan_json}"],
             ["--from", "{bad_csv}"],
             ["--from", "{front_csv}", "--row", "9"],
@@ -193,6 +194,8 @@ COMMANDS = {
             ["--from", "{list_json}"],
             ["--from", "{bad_csv}"],
             ["--from", "{front_csv}", "--row", "-1"],
+            ["--backend", "native", "--hysteresis"],
+            ["--backend", "gpu"],
         ],
     ),
     "optimize": (

@@ -379,3 +379,19 @@ def test_f2_estimators_quick(tmp_path):
     assert est["mc"]["efficiency_vs_mc"] == 1.0 and res["gradient_in_forward_throws"] > 0
     assert 0.5 < res["limit"]["r2_distance"] <= 1 and 0 < res["limit"]["var_ratio"] < 1
     assert "The limit of control variates" in (out / "summary.md").read_text()
+
+
+def test_refine_runs_quick(tmp_path):
+    """The refine results table's script: a refinement by the command line, its row and table."""
+    out = tmp_path / "ref"
+    _run("refine_runs.py", out, "--backends", "auto")
+    s = json.loads((out / "summary.json").read_text())
+    (row,) = s["runs"]
+    assert (row["start"], row["objective"]) == ("table2", "expected-legal")
+    r = row["auto"]
+    assert r["backend"] == "native" and r["trajectories"]["refine"] == 3 * (1 + 4)
+    assert r["wall_s"] > r["refine_wall_s"] > 0 and np.isfinite(r["end"]["expected_legal_m"]["value"])
+    assert (out / "table2_expected-legal.json").exists()
+    _png_ok(out / "table2_expected-legal.png")
+    table = (out / "summary.md").read_text()
+    assert "Table 2 design (start)" in table and "→ expected legal" in table

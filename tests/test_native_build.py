@@ -19,9 +19,12 @@ vectorize without ``-ffast-math`` (which the kernel never takes).
 
 from __future__ import annotations
 
+import functools
 import re
 import shutil
 import subprocess
+import tempfile
+from pathlib import Path
 
 import pytest
 
@@ -57,19 +60,22 @@ def gcc_for(cc: str, machine_prefix: str) -> str | None:
     return path if target.startswith(machine_prefix) else None
 
 
-def vectorizer_report(cc: str, march: str | None, tmp_path) -> tuple[tuple[str, ...], str]:
+@functools.cache
+def vectorizer_report(cc: str, march: str | None) -> tuple[tuple[str, ...], str]:
     """Compile kernel.c (float32) with the first flag set of build.FLAG_SETS that this compiler
     takes, ``-march=native`` replaced by ``-march={march}`` (or kept where ``march`` is None);
-    the flags and gcc's vectorizer report."""
-    out = tmp_path / "kernel.so"
+    the flags and gcc's vectorizer report (one compilation per compiler and target for the
+    forward and the tangent checks)."""
     failures = []
-    for fs in build.FLAG_SETS:
-        flags = tuple(f"-march={march}" if (f == build.NATIVE_ARCH and march) else f for f in fs)
-        cmd = build.compile_command(flags, out, cc=cc) + ["-fopt-info-vec-optimized", "-fopt-info-vec-missed"]
-        r = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
-        if r.returncode == 0:
-            return flags, r.stderr + r.stdout
-        failures.append(f"{' '.join(flags)}: {r.stderr.strip().splitlines()[-1:] or r.returncode}")
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp) / "kernel.so"
+        for fs in build.FLAG_SETS:
+            flags = tuple(f"-march={march}" if (f == build.NATIVE_ARCH and march) else f for f in fs)
+            cmd = build.compile_command(flags, out, cc=cc) + ["-fopt-info-vec-optimized", "-fopt-info-vec-missed"]
+            r = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+            if r.returncode == 0:
+                return flags, r.stderr + r.stdout
+            failures.append(f"{' '.join(flags)}: {r.stderr.strip().splitlines()[-1:] or r.returncode}")
     pytest.fail(f"{cc}: no flag set compiles kernel.c: {failures}")
 
 
@@ -91,22 +97,22 @@ def check_variants(report: str, what: str) -> None:
 
 
 @pytest.mark.parametrize("march", ["haswell", "skylake-avx512"])
-def test_every_step_variant_vectorizes_on_x86(march, tmp_path):
+def test_every_step_variant_vectorizes_on_x86(march):
     """AVX2 (haswell) and AVX-512 (skylake-avx512), build.py's flags for gcc on x86."""
     cc = gcc_for("gcc", "x86_64") or gcc_for("gcc", "i686")
     if cc is None:
         pytest.skip("no gcc for x86 on this machine")
-    flags, report = vectorizer_report(cc, march, tmp_path)
+    flags, report = vectorizer_report(cc, march)
     assert f"-march={march}" in flags
     check_variants(report, f"gcc {' '.join(flags)}")
 
 
-def test_every_step_variant_vectorizes_on_aarch64(tmp_path):
+def test_every_step_variant_vectorizes_on_aarch64():
     """NEON: an AArch64 cross gcc takes build.py's portable flag set (-O3 and the value-safe flags)."""
     cc = gcc_for("aarch64-linux-gnu-gcc", "aarch64")
     if cc is None:
         pytest.skip("no AArch64 cross gcc (aarch64-linux-gnu-gcc) on this machine")
-    flags, report = vectorizer_report(cc, None, tmp_path)
+    flags, report = vectorizer_report(cc, None)
     check_variants(report, f"{cc} {' '.join(flags)}")
 
 
@@ -148,10 +154,10 @@ def check_tangent_variants(report: str, what: str) -> None:
 
 
 @pytest.mark.parametrize("march", ["haswell", "skylake-avx512"])
-def test_every_tangent_step_vectorizes_on_x86(march, tmp_path):
+def test_every_tangent_step_vectorizes_on_x86(march):
     """The tangent kernel (issue 23) for AVX2 and AVX-512: its step, recording and tangent lane loops."""
     cc = gcc_for("gcc", "x86_64") or gcc_for("gcc", "i686")
     if cc is None:
         pytest.skip("no gcc for x86 on this machine")
-    flags, report = vectorizer_report(cc, march, tmp_path)
+    flags, report = vectorizer_report(cc, march)
     check_tangent_variants(report, f"gcc {' '.join(flags)}")

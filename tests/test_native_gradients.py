@@ -200,6 +200,8 @@ def test_hysteresis_refused():
     assert why is not None and "hysteresis" in why
     assert gradient_backend(Auto(), model, SOLVER, jnp.float64) == Auto().xla
     assert isinstance(gradient_backend(XLA(), model, SOLVER, jnp.float64), XLA)
+    with pytest.raises(ValueError, match="do not cover stall hysteresis"):
+        gradient_backend(Native(), model, SOLVER, jnp.float64)
     sim = make_batch_simulator(aero=model, solver=SOLVER, t_max=T_MAX, dtype=jnp.float64, backend=Native())
     X = jnp.asarray(SWEET_SPOT[None], jnp.float64)
     sim(X)  # the forward kernel runs it

@@ -145,10 +145,9 @@ def test_cli_refine_writes_json_and_plot(tmp_path, capsys):
     from discus_jax.cli import main
 
     out = tmp_path / "r"
-    rc = main(
-        ["refine", "--objective", "distance", "--steps", "2", "--fresh-samples", "8", "--refine-t-max", "6",
-         "--dt", "0.01", "--t-max", "6", "--fix", "mass", "w", "--out", str(out)]
-    )  # fmt: skip
+    args = ["--objective", "distance", "--steps", "2", "--fresh-samples", "8", "--refine-t-max", "6",
+            "--dt", "0.01", "--t-max", "6", "--fix", "mass", "w"]  # fmt: skip
+    rc = main(["refine", *args, "--out", str(out)])
     assert rc == 0
     doc = json.loads((out / "refine.json").read_text())
     assert (out / "refine.png").stat().st_size > 0
@@ -158,6 +157,22 @@ def test_cli_refine_writes_json_and_plot(tmp_path, capsys):
     assert doc["gain"]["verdict"]
     assert doc["cost"]["refine_trajectories"] == 3 and doc["cost"]["fresh_trajectories"] == 2 * 9
     assert "step    2/2" in capsys.readouterr().out
+    assert doc["settings"]["backend"] == "native"  # auto on a CPU: the kernel's tangents
+
+
+@pytest.mark.parametrize("name, want", [("auto", "native"), ("native", "native"), ("xla", "xla")])
+def test_cli_refine_backend_flag_picks_the_gradient_backend(name, want):
+    """--backend reaches RefineConfig (refine, refine --front) as the flag's backend object; the
+    refinements on both are compared in experiments/refine_runs.py (the refine results table)."""
+    import argparse
+
+    from discus_jax.cli import refine as cli_refine
+
+    sub = argparse.ArgumentParser().add_subparsers()
+    cli_refine.register(sub)
+    args = sub.choices["refine"].parse_args(["--backend", name])
+    cfg = cli_refine.config_from_args(args)
+    assert cfg.gradient_backend(default_model(), np.float64).name == want
 
 
 @pytest.mark.parametrize(
@@ -170,6 +185,7 @@ def test_cli_refine_writes_json_and_plot(tmp_path, capsys):
         (["--steps", "0"], "--steps = 0"),
         (["--mc-samples", "1"], "--mc-samples = 1"),
         (["--row", "3"], "--row = 3"),
+        (["--backend", "native", "--hysteresis"], "--backend native: backend Native(threads=None): the native"),
     ],
 )
 def test_cli_refine_bad_input_exits_2_and_writes_nothing(tmp_path, capsys, argv, text):

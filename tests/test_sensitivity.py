@@ -82,6 +82,7 @@ def test_cli_sensitivity_json_and_plot(tmp_path, capsys):
     mass = next(r for r in doc["ranked"] if r["name"] == "mass")
     assert mass["gradient_unit"] == "m/g"
     assert doc["variance_sampled_m2"]["value"] > 0
+    assert doc["gradient_backend"] == "native"  # auto on a CPU: the kernel's tangents
 
 
 def test_cli_sensitivity_bad_input(tmp_path, capsys):
@@ -91,3 +92,6 @@ def test_cli_sensitivity_bad_input(tmp_path, capsys):
     assert "--mc-samples = 1" in capsys.readouterr().err
     assert main(["sensitivity", "--plot", str(tmp_path / "no" / "p.png")]) == 2
     assert "--plot" in capsys.readouterr().err
+    png = tmp_path / "h.png"
+    assert main(["sensitivity", "--backend", "native", "--hysteresis", "--plot", str(png)]) == 2
+    assert "--backend native" in capsys.readouterr().err and not png.exists()

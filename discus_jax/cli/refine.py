@@ -130,6 +130,7 @@ def register(sub):
         metavar="S",
         help=f"flight-time bound while refining [s] (default {defaults.REFINE_T_MAX:g})",
     )
+    F.add_backend_flag(p)
     F.add_output_flags(p, out=("DIR", "folder for refine.json and refine.png (or polish.json, polish.png)"))
     p.set_defaults(out=Path("."))
     p.add_argument("--quiet", action="store_true", help="no per-step progress lines")
@@ -150,6 +151,7 @@ def config_from_args(args, objective=None):
         tau=float(args.sector_tau),
         dt=float(args.refine_dt),
         t_max=float(args.refine_t_max),
+        backend=F.backend_from_args(args),
     ).validate()
 
 
@@ -175,6 +177,13 @@ def check_refine_memory(cfg, n_fresh: int, members: int = 1) -> None:
     )
     fresh = 2 * members * (1 + n_fresh)
     check_memory(fresh * throw_bytes("float64"), f"--fresh-samples = {n_fresh} ({fresh:,} throws)", "give fewer")
+
+
+def check_backend(args, cfg, model) -> None:
+    """``--backend`` can differentiate this model (before anything is written): a named backend that
+    cannot (``native`` with stall hysteresis) is refused, saying why."""
+    with F.library_error("--backend", args.backend):
+        cfg.gradient_backend(model, np.float64)
 
 
 def fixed_from_args(args):
@@ -212,6 +221,7 @@ def settings_doc(args, cfg, cond, model, integ, n_fresh) -> dict:
         "sector_tau_m": cfg.tau,
         "refine_dt_s": cfg.dt,
         "refine_t_max_s": cfg.t_max,
+        "backend": cfg.gradient_backend(model, np.float64).name,
         "fixed": list(args.fix or []),
         "fresh_samples": n_fresh,
         "fresh_integrator": integ.json(),
@@ -247,6 +257,7 @@ def run(args) -> int:
     implement_box(args).check(x0, fixed)
     check_new_folder("--out", Path(args.out))
     model = F.aero_from_args(args)
+    check_backend(args, cfg, model)
     with out_files(args, ("refine.json", "refine.png")) as (outs, (json_out, png_out)):
         _refine(args, x0, cond, integ, cfg, n_fresh, fixed, model, json_out, png_out)
         outs.commit()
@@ -286,7 +297,7 @@ def _refine(args, x0, cond, integ, cfg, n_fresh, fixed, model, json_out, png_out
     if res.nonfinite_steps:
         say(f"warning: {res.nonfinite_steps} step(s) had a non-finite gradient and were skipped")
 
-    sim = F.batch_simulator(integ, cond, model)
+    sim = F.batch_simulator(integ, cond, model, backend=cfg.backend)
     _, fresh_key = R.refine_keys(cfg.seed)
     t0 = time.perf_counter()
     fe = R.fresh_evaluation(

@@ -24,6 +24,7 @@ from . import flags as F
 from .implement import implement_box
 from .outputs import check_new_folder, number_or_none
 from .refine import (
+    check_backend,
     check_refine_memory,
     config_from_args,
     estimate_doc,
@@ -75,6 +76,7 @@ def run_polish(args) -> int:
             raise InputError(f"--front = {args.front}: row {j}: {e}") from None
     check_new_folder("--out", Path(args.out))
     model = F.aero_from_args(args)
+    check_backend(args, cfg, model)
     with out_files(args, ("polish.json", "polish.png")) as (outs, (json_out, png_out)):
         _polish(args, X, cond, integ, cfg, n_fresh, fixed, model, json_out, png_out)
         outs.commit()
@@ -96,7 +98,7 @@ def _polish(args, X, cond, integ, cfg, n_fresh, fixed, model, json_out, png_out)
             print(f"step {s + 1:4d}/{cfg.steps}  J mean {np.mean(v):8.5f}  min {np.min(v):8.5f}  max {np.max(v):8.5f}")
 
     res = R.polish_front(X, cond, model, cfg, fixed=fixed, progress=progress, box=implement_box(args))
-    sim = F.batch_simulator(integ, cond, model)
+    sim = F.batch_simulator(integ, cond, model, backend=cfg.backend)
     _, fresh_key = R.refine_keys(cfg.seed)
     t0 = time.perf_counter()
     fe = R.fresh_front_evaluation(np.stack([res.x_start, res.x_end]), sim, fresh_key, n_fresh, boot_seed=cfg.seed)

@@ -9,6 +9,7 @@ import numpy as np
 
 from .. import defaults
 from .. import variables as V
+from ..batch import gradient_backend
 from ..variables import InputError
 from . import flags as F
 from .outputs import Outputs, input_files, number_or_none
@@ -38,6 +39,7 @@ def register(sub):
         help=f"throws per variable perturbed alone (default {defaults.OAT_SAMPLES})",
     )
     p.add_argument("--seed", type=F.seed, default=0)
+    F.add_backend_flag(p)
     F.add_output_flags(p, json="print one JSON object", plot="bar chart of the shares and losses")
     F.add_condition_flags(p)
     F.add_aero_flags(p)
@@ -62,20 +64,23 @@ def run(args) -> int:
         "give smaller sample counts",
     )
     model = F.aero_from_args(args)
+    backend = F.backend_from_args(args)
+    with F.library_error("--backend", args.backend):
+        gradient_backend(backend, model, integ.solver, np.float64)
     with Outputs(input_files(args)) as outs:
         plot = outs.file("--plot", args.plot, figure=True)
-        code = _run(args, x, cond, integ, model, plot)
+        code = _run(args, x, cond, integ, model, plot, backend)
         outs.commit()
     return code
 
 
-def _run(args, x, cond, integ, model, plot) -> int:
+def _run(args, x, cond, integ, model, plot, backend) -> int:
     import jax
 
     from .. import sensitivities as S
     from .simulate import not_resolved_error
 
-    sim = F.batch_simulator(integ, cond, model)
+    sim = F.batch_simulator(integ, cond, model, backend=backend)
     nominal = sim(x[None])
     if not bool(np.asarray(nominal.resolved)[0]):
         raise not_resolved_error()
@@ -92,6 +97,7 @@ def _run(args, x, cond, integ, model, plot) -> int:
         key=jax.random.key(int(args.seed)),
         n=int(args.mc_samples),
         m=int(args.oat_samples),
+        backend=backend,
         **integ.kwargs,
     )
     share_l, share_s = s.share_linear, s.share_oat
@@ -127,6 +133,7 @@ def _run(args, x, cond, integ, model, plot) -> int:
         "samples_total": s.samples_total,
         "samples_alone_per_variable": s.samples_oat,
         "integrator": integ.json(),
+        "gradient_backend": gradient_backend(backend, model, integ.solver, np.float64).name,
         "ranked": rows,
     }
     if args.json:

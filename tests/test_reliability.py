@@ -246,6 +246,36 @@ def test_a_long_robustness_run_is_streamed_in_parts(capsys):
 # ----------------------------------------------------------------------------- interruption
 
 
+def test_ctrl_c_inside_the_native_callback_exits_130(monkeypatch, capsys):
+    """A Ctrl-C that lands inside a host callback (the native kernel's pure_callback runs on the main
+    thread) reaches the command as JAX's runtime error, not as KeyboardInterrupt: still exit status 130
+    (the sweep test below met it once in four suite runs as exit status 1)."""
+    import jax
+    import jax.numpy as jnp
+
+    import discus_jax.cli.simulate as cli_simulate
+
+    def body(x):
+        raise KeyboardInterrupt
+
+    f = jax.jit(lambda x: jax.pure_callback(body, jax.ShapeDtypeStruct(x.shape, x.dtype), x))
+
+    def run(args):
+        return f(jnp.ones(2)).block_until_ready()
+
+    monkeypatch.setattr(cli_simulate, "run", run)
+    assert main(["simulate"]) == 130
+    assert "discus-jax simulate: interrupted" in capsys.readouterr().err
+
+    def fails(x):
+        raise ValueError("not an interrupt")
+
+    g = jax.jit(lambda x: jax.pure_callback(fails, jax.ShapeDtypeStruct(x.shape, x.dtype), x))
+    monkeypatch.setattr(cli_simulate, "run", lambda args: g(jnp.ones(2)).block_until_ready())
+    with pytest.raises(Exception, match="not an interrupt"):
+        main(["simulate"])
+
+
 def test_ctrl_c_stops_a_long_sweep_within_seconds(tmp_path):
     """SIGINT to a 2-million-throw sweep (minutes of work) ends it within a few seconds of its first
     progress, exit status 130, no output file."""

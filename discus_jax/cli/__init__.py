@@ -13,6 +13,7 @@ Each command is a module with ``register(subparsers)`` and ``run(args)``, listed
 from __future__ import annotations
 
 import argparse
+import re
 import sys
 
 from ..variables import InputError
@@ -59,6 +60,26 @@ def compilation_cache() -> str | None:
     return folder
 
 
+#: the last line of a traceback that ended in a KeyboardInterrupt (as XLA quotes a callback's)
+_LAST_LINE_INTERRUPT = re.compile(r"(^|\n)KeyboardInterrupt(:[^\n]*)?\s*$")
+
+
+def interrupted(e: BaseException | None) -> bool:
+    """Whether ``e`` is a Ctrl-C: a :class:`KeyboardInterrupt` in its chain, or the runtime error JAX
+    raises when the interrupt lands inside a host callback (the native kernel's
+    :func:`jax.pure_callback` runs on the main thread, where Python delivers SIGINT; XLA reports the
+    callback's ``KeyboardInterrupt`` as a ``JaxRuntimeError`` whose text ends with its traceback)."""
+    seen = set()
+    while e is not None and id(e) not in seen:
+        seen.add(id(e))
+        if isinstance(e, KeyboardInterrupt):
+            return True
+        if type(e).__name__ in ("JaxRuntimeError", "XlaRuntimeError") and _LAST_LINE_INTERRUPT.search(str(e)):
+            return True
+        e = e.__cause__ or e.__context__
+    return False
+
+
 def main(argv=None) -> int:
     """Run ``discus-jax ARGV``; returns the exit status (argparse exits with 2 on a malformed flag)."""
     argv = [str(a) for a in (sys.argv[1:] if argv is None else argv)]
@@ -84,3 +105,8 @@ def main(argv=None) -> int:
 
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # no second error at exit
         return 0
+    except Exception as e:
+        if not interrupted(e):
+            raise
+        print(f"discus-jax {args.command}: interrupted", file=sys.stderr)
+        return 130

@@ -13,6 +13,7 @@ pytestmark = pytest.mark.benchmark
 ROOT = Path(__file__).resolve().parent.parent
 
 
+@pytest.mark.slow  # about a minute of compiling: run with -m slow
 def test_gpu_script_smoke(tmp_path):
     out = tmp_path / "gpu.json"
     env = dict(os.environ)
@@ -47,6 +48,7 @@ def test_gpu_script_smoke(tmp_path):
     assert res["best_traj_per_s"] == max(x["traj_per_s"] for x in runs)
 
 
+@pytest.mark.slow  # about a minute of compiling: run with -m slow
 def test_scaling_script_smoke(tmp_path):
     out = tmp_path / "scaling.json"
     env = dict(os.environ)
